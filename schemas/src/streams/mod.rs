@@ -1,0 +1,54 @@
+//! One module per stream the pipeline carries.
+
+mod board;
+mod cells;
+mod events;
+mod labels;
+mod meshes;
+mod mocap;
+mod predictions;
+mod synced;
+
+pub use board::BoardReading;
+pub use cells::CellFrame;
+pub use events::{EventKind, PipelineEvent};
+pub use labels::{LabelAssignment, LabelStatus};
+pub use meshes::ReconstructedMesh;
+pub use mocap::{MocapFrame, MocapMarker};
+pub use predictions::ModelPrediction;
+pub use synced::{SyncQuality, SyncedFrame, SyncedMarker};
+
+/// The names of every stream defined here, with their schema versions.
+pub fn all_streams() -> Vec<(&'static str, u32)> {
+    use crate::StreamRecord;
+    vec![
+        (BoardReading::STREAM, BoardReading::VERSION),
+        (CellFrame::STREAM, CellFrame::VERSION),
+        (MocapFrame::STREAM, MocapFrame::VERSION),
+        (SyncedFrame::STREAM, SyncedFrame::VERSION),
+        (LabelAssignment::STREAM, LabelAssignment::VERSION),
+        (ModelPrediction::STREAM, ModelPrediction::VERSION),
+        (ReconstructedMesh::STREAM, ReconstructedMesh::VERSION),
+        (PipelineEvent::STREAM, PipelineEvent::VERSION),
+    ]
+}
+
+#[cfg(test)]
+pub(crate) mod roundtrip {
+    use crate::{StreamRecord, from_batch, schema_of, to_batch};
+
+    /// Rows → batch → rows gives the same rows, and the batch carries the stream's schema.
+    pub fn assert_roundtrip<R: StreamRecord + PartialEq + std::fmt::Debug>(rows: Vec<R>) {
+        let batch = match to_batch(&rows) {
+            Ok(b) => b,
+            Err(e) => panic!("to_batch failed: {e}"),
+        };
+        assert_eq!(batch.num_rows(), rows.len());
+        assert_eq!(batch.schema(), schema_of::<R>());
+        let back: Vec<R> = match from_batch(&batch) {
+            Ok(b) => b,
+            Err(e) => panic!("from_batch failed: {e}"),
+        };
+        assert_eq!(back, rows);
+    }
+}
