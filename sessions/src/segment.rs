@@ -1,0 +1,58 @@
+//! Parquet segments: immutable, zstd-compressed, written atomically.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use arrow::datatypes::SchemaRef;
+use arrow::record_batch::RecordBatch;
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::properties::WriterProperties;
+
+use crate::error::SessionError;
+use crate::paths::sync_dir;
+
+/// Writes `batches` as the Parquet segment `path`: to `path.tmp`, fsync, rename, dir fsync.
+pub fn write_segment(path: &Path, schema: &SchemaRef, batches: &[RecordBatch]) -> Result<u64, SessionError> {
+    let tmp = PathBuf::from(format!("{}.tmp", path.display()));
+    let perr = |source| SessionError::Parquet { path: tmp.clone(), source };
+    let file = File::create(&tmp).map_err(SessionError::io(&tmp, "creating the segment"))?;
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        .build();
+    let mut writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
+    let mut rows = 0u64;
+    for batch in batches {
+        writer.write(batch).map_err(perr)?;
+        rows += batch.num_rows() as u64;
+    }
+    let file = writer.into_inner().map_err(perr)?;
+    file.sync_all().map_err(SessionError::io(&tmp, "fsync of the segment"))?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(SessionError::io(path, "renaming the segment into place"))?;
+    if let Some(dir) = path.parent() {
+        sync_dir(dir).map_err(SessionError::io(dir, "fsync of the stream directory"))?;
+    }
+    Ok(rows)
+}
+
+/// Opens a segment for reading batches, checking its footer.
+pub fn open_segment(path: &Path) -> Result<(SchemaRef, u64, ParquetRecordBatchReader), SessionError> {
+    let perr = |source| SessionError::Parquet { path: path.to_path_buf(), source };
+    let file = File::open(path).map_err(SessionError::io(path, "opening the segment"))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
+    let schema = builder.schema().clone();
+    let rows = u64::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
+    let reader = builder.with_batch_size(8192).build().map_err(perr)?;
+    Ok((schema, rows, reader))
+}
+
+/// The schema and row count of a segment, from its footer only.
+pub fn segment_footer(path: &Path) -> Result<(SchemaRef, u64), SessionError> {
+    let perr = |source| SessionError::Parquet { path: path.to_path_buf(), source };
+    let file = File::open(path).map_err(SessionError::io(path, "opening the segment"))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
+    let rows = u64::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
+    Ok((builder.schema().clone(), rows))
+}

@@ -1,0 +1,171 @@
+//! Creating, opening (with recovery) and closing a session directory.
+
+use std::collections::{BTreeSet, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use stretchcap_schemas::StreamRecord;
+
+use crate::error::SessionError;
+use crate::flush::FlushPolicy;
+use crate::lock::SessionLock;
+use crate::manifest::{Anchors, FORMAT_VERSION, Manifest, SessionState, SoftwareInfo, StreamInfo};
+use crate::paths::{STREAMS_DIR, stream_dir};
+use crate::recovery::{RecoveryReport, recover_stream};
+use crate::writer::StreamWriter;
+
+/// A session open for writing by this process (it holds the session's lock).
+#[derive(Debug)]
+pub struct Session {
+    dir: PathBuf,
+    policy: FlushPolicy,
+    manifest: Mutex<Manifest>,
+    active: Mutex<HashSet<&'static str>>,
+    _lock: SessionLock,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+impl Session {
+    /// Creates a new session at `dir`, which must not exist or be empty.
+    pub fn create(
+        dir: &Path,
+        config: serde_json::Value,
+        anchors: Anchors,
+        policy: FlushPolicy,
+    ) -> Result<Arc<Session>, SessionError> {
+        if dir.join(crate::manifest::MANIFEST_FILE).exists() {
+            return Err(SessionError::Busy {
+                path: dir.to_path_buf(),
+                detail: "a session already exists here; open it instead".into(),
+            });
+        }
+        std::fs::create_dir_all(dir.join(STREAMS_DIR)).map_err(SessionError::io(dir, "creating the session"))?;
+        let lock = SessionLock::acquire(dir)?;
+        let session_id = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let manifest = Manifest {
+            format_version: FORMAT_VERSION,
+            session_id,
+            software: SoftwareInfo::default(),
+            anchors,
+            config,
+            streams: Default::default(),
+            state: SessionState::Open,
+            final_status: None,
+            recoveries: Vec::new(),
+        };
+        manifest.write(dir)?;
+        Ok(Arc::new(Session {
+            dir: dir.to_path_buf(),
+            policy,
+            manifest: Mutex::new(manifest),
+            active: Mutex::new(HashSet::new()),
+            _lock: lock,
+        }))
+    }
+
+    /// Opens an existing session for writing, recovering every stream's leftover WALs.
+    ///
+    /// The report says what was recovered; it is also appended to the manifest.
+    pub fn open(dir: &Path, policy: FlushPolicy) -> Result<(Arc<Session>, RecoveryReport), SessionError> {
+        let lock = SessionLock::acquire(dir)?;
+        let mut manifest = Manifest::read(dir)?;
+        let mut report = RecoveryReport::default();
+        for name in stream_names(dir)? {
+            report.merge(recover_stream(&name, &stream_dir(dir, &name))?);
+        }
+        if !report.is_empty() {
+            manifest.recoveries.push(report.clone());
+            manifest.write(dir)?;
+        }
+        let session = Session {
+            dir: dir.to_path_buf(),
+            policy,
+            manifest: Mutex::new(manifest),
+            active: Mutex::new(HashSet::new()),
+            _lock: lock,
+        };
+        Ok((Arc::new(session), report))
+    }
+
+    /// The session directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The flush policy new writers get.
+    pub fn policy(&self) -> FlushPolicy {
+        self.policy
+    }
+
+    /// A copy of the current manifest.
+    pub fn manifest(&self) -> Manifest {
+        lock(&self.manifest).clone()
+    }
+
+    /// Opens the single writer of stream `R` (recovering what a previous writer left).
+    pub fn writer<R: StreamRecord>(self: &Arc<Self>) -> Result<StreamWriter<R>, SessionError> {
+        self.writer_with_policy(self.policy)
+    }
+
+    /// Like [`Session::writer`], with a stream-specific flush policy.
+    pub fn writer_with_policy<R: StreamRecord>(
+        self: &Arc<Self>,
+        policy: FlushPolicy,
+    ) -> Result<StreamWriter<R>, SessionError> {
+        let dir = stream_dir(&self.dir, R::STREAM);
+        if !lock(&self.active).insert(R::STREAM) {
+            return Err(SessionError::Busy { path: dir, detail: format!("stream `{}` already has a writer", R::STREAM) });
+        }
+        let opened = self.prepare_stream::<R>(&dir).and_then(|()| StreamWriter::new(self.clone(), dir, policy));
+        if opened.is_err() {
+            self.release_stream(R::STREAM);
+        }
+        opened
+    }
+
+    fn prepare_stream<R: StreamRecord>(&self, dir: &Path) -> Result<(), SessionError> {
+        std::fs::create_dir_all(dir).map_err(SessionError::io(dir, "creating the stream folder"))?;
+        let report = recover_stream(R::STREAM, dir)?;
+        let mut manifest = lock(&self.manifest);
+        let known = manifest.streams.get(R::STREAM).map(|s| s.schema_version);
+        if known != Some(R::VERSION) || !report.is_empty() {
+            manifest.streams.insert(R::STREAM.to_string(), StreamInfo { schema_version: R::VERSION });
+            if !report.is_empty() {
+                manifest.recoveries.push(report);
+            }
+            manifest.write(&self.dir)?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn release_stream(&self, name: &str) {
+        lock(&self.active).remove(name);
+    }
+
+    /// Marks the session closed with the writer's final status. Writers should be closed first.
+    pub fn close(&self, final_status: serde_json::Value) -> Result<(), SessionError> {
+        let mut manifest = lock(&self.manifest);
+        manifest.state = SessionState::Closed;
+        manifest.final_status = Some(final_status);
+        manifest.write(&self.dir)
+    }
+}
+
+/// The names of the streams with a folder in the session at `dir`.
+pub fn stream_names(dir: &Path) -> Result<BTreeSet<String>, SessionError> {
+    let streams = dir.join(STREAMS_DIR);
+    let mut names = BTreeSet::new();
+    if !streams.exists() {
+        return Ok(names);
+    }
+    for entry in std::fs::read_dir(&streams).map_err(SessionError::io(&streams, "listing streams"))? {
+        let entry = entry.map_err(SessionError::io(&streams, "listing streams"))?;
+        if entry.path().is_dir() {
+            names.insert(entry.file_name().to_string_lossy().into_owned());
+        }
+    }
+    Ok(names)
+}
