@@ -1,1 +1,16 @@
-//! placeholder
+//! The session configuration, read from TOML.
+//!
+//! Unknown keys are rejected; every error names the file, line, column and key. The
+//! resolved configuration (defaults filled in, paths made absolute) is what a session's
+//! manifest records. Example files live next to this crate under `config/`.
+
+mod error;
+mod model;
+mod parse;
+
+pub use error::ConfigError;
+pub use model::{
+    BoardSource, FullQueue, KNOWN_STAGES, MocapSource, RestartPolicyConfig, SessionConfig, SessionSection,
+    Sources, StageConfig,
+};
+pub use parse::{load, parse_str};

@@ -1,0 +1,234 @@
+//! Reading, resolving and validating a configuration file.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::ConfigError;
+use crate::model::{BoardSource, KNOWN_STAGES, MocapSource, SessionConfig};
+
+/// Reads, resolves and validates the configuration at `path`.
+pub fn load(path: &Path) -> Result<SessionConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.to_path_buf(), source })?;
+    let mut config = parse_str(&text, path)?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    resolve_paths(&mut config, &base);
+    validate(&config, path)?;
+    Ok(config)
+}
+
+/// Parses `text` (read from `file`, used in error messages) without resolving paths.
+pub fn parse_str(text: &str, file: &Path) -> Result<SessionConfig, ConfigError> {
+    let invalid = |span: Option<std::ops::Range<usize>>, key: String, message: String| {
+        let (line, column) = span.map_or((1, 1), |s| line_col(text, s.start));
+        ConfigError::Invalid { file: file.to_path_buf(), line, column, key, message }
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| invalid(e.span(), "(syntax)".into(), e.message().to_string()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = match e.path().to_string() {
+            p if p == "." || p.is_empty() => "(top level)".to_string(),
+            p => p,
+        };
+        let inner = e.into_inner();
+        invalid(inner.span(), key, inner.message().to_string())
+    })
+}
+
+/// 1-based line and column of byte `offset` in `text`.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+fn absolute(base: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+}
+
+fn resolve_paths(config: &mut SessionConfig, base: &Path) {
+    config.session.output_dir = absolute(base, &config.session.output_dir);
+    if let Some(layout) = &config.session.layout {
+        config.session.layout = Some(absolute(base, layout));
+    }
+    if let Some(BoardSource::Replay { session }) = &mut config.sources.board {
+        *session = absolute(base, session);
+    }
+    match &mut config.sources.mocap {
+        Some(MocapSource::Replay { session }) => *session = absolute(base, session),
+        Some(MocapSource::C3d { file }) => *file = absolute(base, file),
+        _ => {}
+    }
+}
+
+fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
+    let value = |key: &str, message: String| ConfigError::Value { file: file.to_path_buf(), key: key.to_string(), message };
+    if config.session.name.trim().is_empty() {
+        return Err(value("session.name", "must not be empty".into()));
+    }
+    if config.session.name.contains(['/', '\\']) {
+        return Err(value("session.name", "must not contain path separators".into()));
+    }
+    if let Some(layout) = &config.session.layout
+        && !layout.is_file()
+    {
+        return Err(value("session.layout", format!("no such file: {}", layout.display())));
+    }
+    if config.flush.rows == 0 {
+        return Err(value("flush.rows", "must be at least 1".into()));
+    }
+    if config.flush.interval_ms == 0 {
+        return Err(value("flush.interval_ms", "must be at least 1 ms".into()));
+    }
+    if config.flush.segment_rows < config.flush.rows as u64 {
+        return Err(value("flush.segment_rows", "must be at least flush.rows".into()));
+    }
+    for (name, stage) in &config.stages {
+        if !KNOWN_STAGES.contains(&name.as_str()) {
+            return Err(value(
+                &format!("stages.{name}"),
+                format!("unknown stage; known stages: {}", KNOWN_STAGES.join(", ")),
+            ));
+        }
+        if stage.mailbox == 0 {
+            return Err(value(&format!("stages.{name}.mailbox"), "must be at least 1".into()));
+        }
+    }
+    if let Some(BoardSource::Serial { port, baud }) = &config.sources.board {
+        if port.is_empty() {
+            return Err(value("sources.board.port", "must not be empty".into()));
+        }
+        if *baud == 0 {
+            return Err(value("sources.board.baud", "must be positive".into()));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{FullQueue, RestartPolicyConfig};
+
+    const GOOD: &str = r#"
+[session]
+name = "wrist"
+output_dir = "out"
+
+[flush]
+interval_ms = 50
+
+[sources.board]
+kind = "serial"
+port = "/dev/ttyACM0"
+
+[sources.mocap]
+kind = "natnet"
+server = "127.0.0.1"
+
+[stages.synchronizer]
+mailbox = 64
+restart = "transient"
+on_full = "drop_newest"
+"#;
+
+    fn parse(text: &str) -> Result<SessionConfig, ConfigError> {
+        parse_str(text, Path::new("lab.toml"))
+    }
+
+    #[test]
+    fn parses_with_defaults() {
+        let c = match parse(GOOD) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(c.flush.interval_ms, 50);
+        assert_eq!(c.flush.rows, 4096);
+        assert_eq!(c.sources.board, Some(BoardSource::Serial { port: "/dev/ttyACM0".into(), baud: 115_200 }));
+        let sync = c.stage("synchronizer");
+        assert_eq!((sync.mailbox, sync.restart, sync.on_full), (64, RestartPolicyConfig::Transient, FullQueue::DropNewest));
+        assert_eq!(c.stage("board").mailbox, 256);
+    }
+
+    #[test]
+    fn unknown_key_names_file_line_and_key() {
+        let text = GOOD.replace("interval_ms = 50", "interval_ms = 50\nintervall = 3");
+        let err = match parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted an unknown key"),
+        };
+        assert!(err.starts_with("lab.toml:8:"), "{err}");
+        assert!(err.contains("flush"), "{err}");
+        assert!(err.contains("intervall"), "{err}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_key() {
+        let text = GOOD.replace("mailbox = 64", "mailbox = \"lots\"");
+        let err = match parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted a string mailbox"),
+        };
+        assert!(err.contains("stages.synchronizer.mailbox"), "{err}");
+        assert!(err.contains("lab.toml:"), "{err}");
+    }
+
+    #[test]
+    fn unknown_source_kind_is_refused() {
+        let text = GOOD.replace("kind = \"serial\"", "kind = \"bluetooth\"");
+        let err = match parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted"),
+        };
+        assert!(err.contains("sources.board"), "{err}");
+        assert!(err.contains("bluetooth"), "{err}");
+    }
+
+    #[test]
+    fn syntax_error_has_a_position() {
+        let err = match parse("[session\nname = 1") {
+            Err(ConfigError::Invalid { line, .. }) => line,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(err, 1);
+    }
+
+    #[test]
+    fn values_are_validated() {
+        let tmp = match tempfile::tempdir() {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+        let cases = [
+            ("interval_ms = 50", "interval_ms = 0", "flush.interval_ms"),
+            ("[stages.synchronizer]", "[stages.synchroniser]", "stages.synchroniser"),
+            ("mailbox = 64", "mailbox = 0", "stages.synchronizer.mailbox"),
+            ("output_dir = \"out\"", "output_dir = \"out\"\nlayout = \"missing.toml\"", "session.layout"),
+        ];
+        for (from, to, key) in cases {
+            let path = tmp.path().join("c.toml");
+            if let Err(e) = std::fs::write(&path, GOOD.replace(from, to)) {
+                panic!("{e}");
+            }
+            match load(&path) {
+                Err(ConfigError::Value { key: k, .. }) => assert_eq!(k, key),
+                other => panic!("{key}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn relative_paths_resolve_against_the_config_file() {
+        let tmp = match tempfile::tempdir() {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+        let path = tmp.path().join("c.toml");
+        if let Err(e) = std::fs::write(&path, GOOD) {
+            panic!("{e}");
+        }
+        let c = match load(&path) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(c.session.output_dir, tmp.path().join("out"));
+    }
+}
