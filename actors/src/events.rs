@@ -1,0 +1,102 @@
+//! The sink every stage reports pipeline events to.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use kameo::actor::Recipient;
+use kameo::error::SendError;
+use stretchcap_schemas::SharedClock;
+use stretchcap_schemas::streams::{EventKind, PipelineEvent};
+
+use crate::messages::Rows;
+
+/// Where pipeline events go: the `pipeline_events` recorder, once it is running.
+///
+/// Sending never blocks a stage: if the recorder's mailbox is full the event is counted in
+/// [`EventSink::lost`] (and logged), never silently dropped. Events emitted before the
+/// recorder is attached are held and delivered when it is.
+#[derive(Clone, Debug)]
+pub struct EventSink {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    clock: SharedClock,
+    target: OnceLock<Recipient<Rows<PipelineEvent>>>,
+    early: Mutex<Vec<PipelineEvent>>,
+    emitted: AtomicU64,
+    lost: AtomicU64,
+}
+
+impl EventSink {
+    /// A sink that stamps events with `clock`.
+    pub fn new(clock: SharedClock) -> Self {
+        EventSink {
+            inner: Arc::new(Inner {
+                clock,
+                target: OnceLock::new(),
+                early: Mutex::new(Vec::new()),
+                emitted: AtomicU64::new(0),
+                lost: AtomicU64::new(0),
+            }),
+        }
+    }
+
+    /// The clock events are stamped with.
+    pub fn clock(&self) -> &SharedClock {
+        &self.inner.clock
+    }
+
+    /// Attaches the events recorder and delivers events held until now.
+    pub fn attach(&self, target: Recipient<Rows<PipelineEvent>>) {
+        if self.inner.target.set(target).is_ok() {
+            let early = std::mem::take(&mut *self.inner.early.lock().unwrap_or_else(|p| p.into_inner()));
+            if !early.is_empty() {
+                self.deliver(early);
+            }
+        }
+    }
+
+    /// Records an event of `kind` for `stage`.
+    pub fn emit(&self, stage: &str, kind: EventKind, epoch: u32, count: u64, detail: impl Into<String>) {
+        let event = PipelineEvent {
+            host_time_ns: self.inner.clock.now(),
+            stage: stage.to_string(),
+            kind,
+            epoch,
+            count,
+            detail: detail.into(),
+        };
+        tracing::debug!(stage, ?kind, epoch, count, detail = %event.detail, "pipeline event");
+        self.inner.emitted.fetch_add(1, Ordering::Relaxed);
+        if self.inner.target.get().is_some() {
+            self.deliver(vec![event]);
+        } else {
+            self.inner.early.lock().unwrap_or_else(|p| p.into_inner()).push(event);
+        }
+    }
+
+    fn deliver(&self, events: Vec<PipelineEvent>) {
+        let Some(target) = self.inner.target.get() else { return };
+        let n = events.len() as u64;
+        match target.tell(Rows(events)).try_send() {
+            Ok(()) => {}
+            Err(SendError::MailboxFull(_) | SendError::ActorNotRunning(_) | SendError::ActorRestarting(_))
+            | Err(_) => {
+                let lost = self.inner.lost.fetch_add(n, Ordering::Relaxed) + n;
+                tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
+            }
+        }
+    }
+
+    /// Events emitted in all.
+    pub fn emitted(&self) -> u64 {
+        self.inner.emitted.load(Ordering::Relaxed)
+    }
+
+    /// Events that could not be delivered to the recorder.
+    pub fn lost(&self) -> u64 {
+        self.inner.lost.load(Ordering::Relaxed)
+    }
+}

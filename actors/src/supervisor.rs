@@ -1,0 +1,238 @@
+//! The session supervisor and the spawner that builds a stage graph under it.
+
+use std::collections::HashMap;
+use std::ops::ControlFlow;
+use std::sync::{Arc, Mutex};
+
+use kameo::actor::{Actor, ActorId, ActorRef, ReplyRecipient, Spawn, WeakActorRef};
+use kameo::error::{ActorStopReason, Infallible};
+use kameo::mailbox;
+use kameo::message::Message;
+use kameo::supervision::{RestartPolicy, SupervisionStrategy};
+use stretchcap_config::SessionConfig;
+use stretchcap_schemas::streams::{EventKind, PipelineEvent};
+use stretchcap_schemas::{SharedClock, StreamRecord};
+use stretchcap_sessions::Session;
+
+use crate::edge::Edge;
+use crate::events::EventSink;
+use crate::messages::{CloseStream, Drain, Rows};
+use crate::recorder::{Recorder, RecorderArgs};
+use crate::stage::{StageContext, StageRegistry, StageState};
+
+type StageIds = Arc<Mutex<HashMap<ActorId, String>>>;
+
+/// The supervisor's arguments.
+#[derive(Clone, Debug)]
+pub struct SupervisorArgs {
+    /// Where stage states are kept.
+    pub registry: StageRegistry,
+    /// Where events go.
+    pub events: EventSink,
+    ids: StageIds,
+}
+
+/// Supervises every stage of a session one-for-one. When a stage stops for good (its
+/// restart limit used up), the stage is marked failed and a `stop` event recorded; the
+/// other stages keep running.
+#[derive(Debug)]
+pub struct SessionSupervisor {
+    args: SupervisorArgs,
+}
+
+impl Actor for SessionSupervisor {
+    type Args = SupervisorArgs;
+    type Error = Infallible;
+
+    fn supervision_strategy() -> SupervisionStrategy {
+        SupervisionStrategy::OneForOne
+    }
+
+    async fn on_start(args: Self::Args, _actor_ref: ActorRef<Self>) -> Result<Self, Self::Error> {
+        Ok(SessionSupervisor { args })
+    }
+
+    async fn on_link_died(
+        &mut self,
+        _actor_ref: WeakActorRef<Self>,
+        id: ActorId,
+        reason: ActorStopReason,
+    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
+        let name = self.args.ids.lock().unwrap_or_else(|p| p.into_inner()).get(&id).cloned();
+        let Some(name) = name else { return Ok(ControlFlow::Continue(())) };
+        let failed = !matches!(reason, ActorStopReason::Normal | ActorStopReason::SupervisorRestart);
+        let mut epoch = 0;
+        self.args.registry.update(&name, |s| {
+            s.state = if failed { StageState::Failed } else { StageState::Stopped };
+            s.last_stop = Some(reason.to_string());
+            epoch = s.epoch;
+        });
+        let detail = if failed { format!("gave up after restarts: {reason}") } else { format!("stopped: {reason}") };
+        tracing::warn!(stage = %name, %detail, "stage stopped for good");
+        self.args.events.emit(&name, EventKind::Stop, epoch, 0, detail);
+        Ok(ControlFlow::Continue(()))
+    }
+}
+
+/// Builds a session's stage graph under a [`SessionSupervisor`], applying each stage's
+/// `[stages.KIND]` settings (mailbox size, restart policy and limit, full-queue policy).
+///
+/// A stage named `KIND` or `KIND.DETAIL` (e.g. `recorder.mocap_frames`) takes the settings
+/// of `[stages.KIND]`.
+pub struct Spawner {
+    supervisor: ActorRef<SessionSupervisor>,
+    config: Arc<SessionConfig>,
+    events: EventSink,
+    registry: StageRegistry,
+    ids: StageIds,
+    drain_order: Mutex<Vec<(String, ReplyRecipient<Drain, (), Infallible>)>>,
+    events_recorder: Mutex<Option<ReplyRecipient<Drain, (), Infallible>>>,
+    closers: Mutex<Vec<(String, ReplyRecipient<CloseStream, (), Infallible>)>>,
+}
+
+fn stage_kind(name: &str) -> &str {
+    name.split(['.', ':']).next().unwrap_or(name)
+}
+
+
+impl Spawner {
+    /// Starts a supervisor for a session configured by `config`, with events stamped by `clock`.
+    pub fn new(config: Arc<SessionConfig>, clock: SharedClock) -> Spawner {
+        let events = EventSink::new(clock);
+        let registry = StageRegistry::default();
+        let ids: StageIds = Arc::default();
+        let args = SupervisorArgs { registry: registry.clone(), events: events.clone(), ids: ids.clone() };
+        let supervisor = SessionSupervisor::spawn(args);
+        Spawner {
+            supervisor,
+            config,
+            events,
+            registry,
+            ids,
+            drain_order: Mutex::new(Vec::new()),
+            events_recorder: Mutex::new(None),
+            closers: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The event sink of this session.
+    pub fn events(&self) -> &EventSink {
+        &self.events
+    }
+
+    /// The stage registry of this session.
+    pub fn registry(&self) -> &StageRegistry {
+        &self.registry
+    }
+
+    /// The session config.
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// A new context for stage `name`.
+    pub fn stage_context(&self, name: &str) -> StageContext {
+        let limits = self.config.stage(stage_kind(name));
+        StageContext::new(name, self.events.clone(), self.registry.clone(), limits)
+    }
+
+    /// Spawns stage `name` of type `A` under the supervisor with its configured mailbox and
+    /// restart settings.
+    ///
+    /// A stage's downstream must exist before its edge can be made, so graphs are spawned
+    /// sinks first; shutdown therefore drains stages in the reverse of spawn order, which is
+    /// upstream first.
+    pub async fn supervise<A>(&self, name: &str, args: A::Args) -> ActorRef<A>
+    where
+        A: Actor + Message<Drain, Reply = ()>,
+        A::Args: Clone + Sync,
+    {
+        let cfg = self.config.stage(stage_kind(name));
+        // Restarts happen in place (see `restart_in_place`); the kameo supervisor only
+        // observes a stage that stops for good.
+        let actor_ref = A::supervise(&self.supervisor, args)
+            .restart_policy(RestartPolicy::Never)
+            .spawn_with_mailbox(mailbox::bounded(cfg.mailbox))
+            .await;
+        // Messages that arrive before startup has finished are replayed from a buffer that
+        // kameo drops if one of them panics: nobody may send before the stage is up.
+        actor_ref.wait_for_startup().await;
+        self.ids.lock().unwrap_or_else(|p| p.into_inner()).insert(actor_ref.id(), name.to_string());
+        self.drain_order
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((name.to_string(), actor_ref.clone().reply_recipient::<Drain>()));
+        actor_ref
+    }
+
+    /// A typed edge named `name` into `to`, with the receiving stage's full-queue policy.
+    pub fn edge<M, A>(&self, name: &str, to_stage: &str, to: &ActorRef<A>) -> Edge<M>
+    where
+        M: Send + 'static,
+        A: Actor + Message<M>,
+    {
+        let policy = self.config.stage(stage_kind(to_stage)).on_full;
+        Edge::new(name, to.clone().recipient::<M>(), policy, self.events.clone())
+    }
+
+    /// Spawns the recorder of stream `R` into `session` (stage `recorder.STREAM`).
+    pub async fn recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
+        let name = format!("recorder.{}", R::STREAM);
+        let args = RecorderArgs::<R>::new(session.clone(), self.stage_context(&name));
+        let recorder = self.supervise::<Recorder<R>>(&name, args).await;
+        self.closers
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((name, recorder.clone().reply_recipient::<CloseStream>()));
+        recorder
+    }
+
+    /// Spawns the `pipeline_events` recorder and attaches the event sink to it. It is drained
+    /// last at shutdown, after every other stage.
+    pub async fn record_events(&self, session: &Arc<Session>) -> ActorRef<Recorder<PipelineEvent>> {
+        let recorder = self.recorder::<PipelineEvent>(session).await;
+        {
+            let mut order = self.drain_order.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(pos) = order.iter().position(|(n, _)| n == "recorder.pipeline_events") {
+                let (_, r) = order.remove(pos);
+                *self.events_recorder.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+            }
+        }
+        self.events.attach(recorder.clone().recipient::<Rows<PipelineEvent>>());
+        recorder
+    }
+
+    /// Shuts the graph down without losing anything accepted: drains every stage upstream
+    /// first, then the events recorder, closes every recorder's stream, and stops the
+    /// supervisor and all stages. Returns the final status to store in the session manifest.
+    pub async fn shutdown(self) -> serde_json::Value {
+        let order = std::mem::take(&mut *self.drain_order.lock().unwrap_or_else(|p| p.into_inner()));
+        for (name, stage) in order.iter().rev() {
+            if stage.ask(Drain).await.is_err() {
+                tracing::warn!(stage = %name, "could not drain: not running");
+            }
+        }
+        let events = self.events_recorder.lock().unwrap_or_else(|p| p.into_inner()).take();
+        if let Some(events) = events {
+            let lost = self.events.lost();
+            if lost > 0 {
+                self.events.emit("supervisor", EventKind::Drop, 0, lost, "pipeline events lost");
+            }
+            let _ = events.ask(Drain).await;
+        }
+        let mut status = self.registry.final_status();
+        if let Some(obj) = status.as_object_mut() {
+            obj.insert("events_emitted".into(), self.events.emitted().into());
+            obj.insert("events_lost".into(), self.events.lost().into());
+        }
+        let closers = std::mem::take(&mut *self.closers.lock().unwrap_or_else(|p| p.into_inner()));
+        for (name, closer) in closers.iter().rev() {
+            if closer.ask(CloseStream).await.is_err() {
+                tracing::warn!(stage = %name, "could not close its stream: not running");
+            }
+        }
+        let _ = self.supervisor.stop_gracefully().await;
+        self.supervisor.wait_for_shutdown().await;
+        status
+    }
+}
