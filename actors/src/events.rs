@@ -82,8 +82,7 @@ impl EventSink {
         let n = events.len() as u64;
         match target.tell(Rows(events)).try_send() {
             Ok(()) => {}
-            Err(SendError::MailboxFull(_) | SendError::ActorNotRunning(_) | SendError::ActorRestarting(_))
-            | Err(_) => {
+            Err(SendError::MailboxFull(_) | SendError::ActorNotRunning(_) | SendError::ActorRestarting(_)) | Err(_) => {
                 let lost = self.inner.lost.fetch_add(n, Ordering::Relaxed) + n;
                 tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
             }

@@ -53,9 +53,11 @@ impl StageRegistry {
     /// Updates stage `name`'s status with `f`.
     pub fn update(&self, name: &str, f: impl FnOnce(&mut StageStatus)) {
         let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        let status = map
-            .entry(name.to_string())
-            .or_insert(StageStatus { state: StageState::Running, epoch: 0, last_stop: None });
+        let status = map.entry(name.to_string()).or_insert(StageStatus {
+            state: StageState::Running,
+            epoch: 0,
+            last_stop: None,
+        });
         f(status);
     }
 
@@ -110,7 +112,11 @@ impl StageContext {
     /// (epoch 0) or `restart` (epoch ≥ 1) event. Returns the new epoch.
     pub fn begin_epoch(&self) -> u32 {
         let epoch = self.starts.fetch_add(1, Ordering::SeqCst);
-        let (kind, detail) = if epoch == 0 { (EventKind::Start, "started") } else { (EventKind::Restart, "restarted by its supervisor") };
+        let (kind, detail) = if epoch == 0 {
+            (EventKind::Start, "started")
+        } else {
+            (EventKind::Restart, "restarted by its supervisor")
+        };
         self.events.emit(&self.name, kind, epoch, 0, detail);
         self.registry.update(&self.name, |s| {
             s.state = StageState::Running;

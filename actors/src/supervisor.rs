@@ -21,6 +21,8 @@ use crate::recorder::{Recorder, RecorderArgs};
 use crate::stage::{StageContext, StageRegistry, StageState};
 
 type StageIds = Arc<Mutex<HashMap<ActorId, String>>>;
+/// A named stage that can be asked to handle message `M` and reply when done.
+type Named<M> = (String, ReplyRecipient<M, (), Infallible>);
 
 /// The supervisor's arguments.
 #[derive(Clone, Debug)]
@@ -85,15 +87,14 @@ pub struct Spawner {
     events: EventSink,
     registry: StageRegistry,
     ids: StageIds,
-    drain_order: Mutex<Vec<(String, ReplyRecipient<Drain, (), Infallible>)>>,
+    drain_order: Mutex<Vec<Named<Drain>>>,
     events_recorder: Mutex<Option<ReplyRecipient<Drain, (), Infallible>>>,
-    closers: Mutex<Vec<(String, ReplyRecipient<CloseStream, (), Infallible>)>>,
+    closers: Mutex<Vec<Named<CloseStream>>>,
 }
 
 fn stage_kind(name: &str) -> &str {
     name.split(['.', ':']).next().unwrap_or(name)
 }
-
 
 impl Spawner {
     /// Starts a supervisor for a session configured by `config`, with events stamped by `clock`.

@@ -1,5 +1,7 @@
 //! Actor tests of the spine: supervision with epochs, no lost messages, counted full queues.
 
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -117,7 +119,11 @@ async fn graph(stages: &str, relay: impl FnOnce(StageContext, Edge<Rows<MocapFra
     Graph { spawner, session, input, _tmp: tmp }
 }
 
-fn relay_with(panic_after: Option<u64>, always_panic: bool, delay: Duration) -> impl FnOnce(StageContext, Edge<Rows<MocapFrame>>) -> Relay {
+fn relay_with(
+    panic_after: Option<u64>,
+    always_panic: bool,
+    delay: Duration,
+) -> impl FnOnce(StageContext, Edge<Rows<MocapFrame>>) -> Relay {
     move |stage, out| Relay { stage, out, panic_after, panicked: Arc::default(), always_panic, delay }
 }
 
@@ -182,11 +188,8 @@ async fn full_mailbox_drops_are_counted_and_recorded() {
     g.input.report();
     let (frames, events, _) = finish(g).await;
     assert_eq!(frames.len() as u64, sent, "what was accepted arrives");
-    let recorded: u64 = events
-        .iter()
-        .filter(|e| e.stage == "test->synchronizer" && e.kind == EventKind::Drop)
-        .map(|e| e.count)
-        .sum();
+    let recorded: u64 =
+        events.iter().filter(|e| e.stage == "test->synchronizer" && e.kind == EventKind::Drop).map(|e| e.count).sum();
     assert_eq!(recorded, dropped, "every drop is in pipeline_events");
 }
 

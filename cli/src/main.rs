@@ -1,1 +1,48 @@
-fn main() {}
+//! `stretchcap`: the command-line entry point.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+
+/// Dense 3D surface deformation capture from stretchable capacitive sensor arrays.
+#[derive(Parser, Debug)]
+#[command(name = "stretchcap", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Summarize a recorded session (recovering it first if its writer crashed).
+    Inspect(commands::inspect::Args),
+    /// Session configuration files.
+    #[command(subcommand)]
+    Config(commands::config::ConfigCommand),
+    /// Benchmarks whose figures go into docs/benchmarks.md.
+    #[command(subcommand)]
+    Bench(commands::bench::BenchCommand),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("STRETCHCAP_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect(args) => commands::inspect::run(args),
+        Command::Config(cmd) => commands::config::run(cmd),
+        Command::Bench(cmd) => commands::bench::run(cmd),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -7,7 +7,8 @@ use crate::model::{BoardSource, KNOWN_STAGES, MocapSource, SessionConfig};
 
 /// Reads, resolves and validates the configuration at `path`.
 pub fn load(path: &Path) -> Result<SessionConfig, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.to_path_buf(), source })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.to_path_buf(), source })?;
     let mut config = parse_str(&text, path)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     resolve_paths(&mut config, &base);
@@ -21,7 +22,8 @@ pub fn parse_str(text: &str, file: &Path) -> Result<SessionConfig, ConfigError> 
         let (line, column) = span.map_or((1, 1), |s| line_col(text, s.start));
         ConfigError::Invalid { file: file.to_path_buf(), line, column, key, message }
     };
-    let de = toml::Deserializer::parse(text).map_err(|e| invalid(e.span(), "(syntax)".into(), e.message().to_string()))?;
+    let de =
+        toml::Deserializer::parse(text).map_err(|e| invalid(e.span(), "(syntax)".into(), e.message().to_string()))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let key = match e.path().to_string() {
             p if p == "." || p.is_empty() => "(top level)".to_string(),
@@ -60,7 +62,8 @@ fn resolve_paths(config: &mut SessionConfig, base: &Path) {
 }
 
 fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
-    let value = |key: &str, message: String| ConfigError::Value { file: file.to_path_buf(), key: key.to_string(), message };
+    let value =
+        |key: &str, message: String| ConfigError::Value { file: file.to_path_buf(), key: key.to_string(), message };
     if config.session.name.trim().is_empty() {
         return Err(value("session.name", "must not be empty".into()));
     }
@@ -144,7 +147,10 @@ on_full = "drop_newest"
         assert_eq!(c.flush.rows, 4096);
         assert_eq!(c.sources.board, Some(BoardSource::Serial { port: "/dev/ttyACM0".into(), baud: 115_200 }));
         let sync = c.stage("synchronizer");
-        assert_eq!((sync.mailbox, sync.restart, sync.on_full), (64, RestartPolicyConfig::Transient, FullQueue::DropNewest));
+        assert_eq!(
+            (sync.mailbox, sync.restart, sync.on_full),
+            (64, RestartPolicyConfig::Transient, FullQueue::DropNewest)
+        );
         assert_eq!(c.stage("board").mailbox, 256);
     }
 

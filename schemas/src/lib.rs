@@ -19,7 +19,7 @@ mod time;
 pub use clock::{Clock, ManualClock, SharedClock, SystemClock};
 pub use fields::{UNIT_KEY, field, list_of, struct_of, vec3_field};
 pub use record::{
-    SCHEMA_NAME_KEY, SCHEMA_VERSION_KEY, SchemaError, StreamRecord, TIME_COLUMN_KEY, check_schema,
-    from_batch, schema_of, schema_version_of, to_batch,
+    SCHEMA_NAME_KEY, SCHEMA_VERSION_KEY, SchemaError, StreamRecord, TIME_COLUMN_KEY, check_schema, from_batch,
+    schema_of, schema_version_of, to_batch,
 };
 pub use time::{DeviceTimeUs, FrameIndex, HostTimeNs, WallTimeNs};

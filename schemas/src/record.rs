@@ -117,8 +117,7 @@ pub fn from_batch<R: StreamRecord>(batch: &RecordBatch) -> Result<Vec<R>, Schema
             });
         }
     }
-    serde_arrow::from_record_batch(batch)
-        .map_err(|source| SchemaError::Convert { stream: R::STREAM, source })
+    serde_arrow::from_record_batch(batch).map_err(|source| SchemaError::Convert { stream: R::STREAM, source })
 }
 
 /// The schema version recorded in `schema`'s metadata, if any.

@@ -88,9 +88,10 @@ impl Manifest {
         let text = std::fs::read_to_string(&path).map_err(SessionError::io(&path, "reading the manifest"))?;
         let value: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| SessionError::Manifest { path: path.clone(), detail: e.to_string() })?;
-        let version = value.get("format_version").and_then(|v| v.as_u64()).ok_or_else(|| {
-            SessionError::Manifest { path: path.clone(), detail: "no `format_version`".into() }
-        })?;
+        let version = value
+            .get("format_version")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| SessionError::Manifest { path: path.clone(), detail: "no `format_version`".into() })?;
         if version > u64::from(FORMAT_VERSION) {
             return Err(SessionError::Manifest {
                 path,

@@ -109,10 +109,8 @@ pub fn compact_wal(stream: &str, dir: &Path, wal: &Path, seq: u64) -> Result<Rec
 pub fn recover_stream(stream: &str, dir: &Path) -> Result<RecoveryReport, SessionError> {
     let mut report = RecoveryReport::default();
     let files = list_stream_files(dir).map_err(SessionError::io(dir, "listing the stream"))?;
-    let segments: Vec<u64> = files
-        .iter()
-        .filter_map(|(k, _)| if let FileKind::Segment(s) = k { Some(*s) } else { None })
-        .collect();
+    let segments: Vec<u64> =
+        files.iter().filter_map(|(k, _)| if let FileKind::Segment(s) = k { Some(*s) } else { None }).collect();
     for (kind, path) in &files {
         match *kind {
             FileKind::PartialSegment(_) => {

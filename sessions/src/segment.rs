@@ -18,9 +18,7 @@ pub fn write_segment(path: &Path, schema: &SchemaRef, batches: &[RecordBatch]) -
     let tmp = PathBuf::from(format!("{}.tmp", path.display()));
     let perr = |source| SessionError::Parquet { path: tmp.clone(), source };
     let file = File::create(&tmp).map_err(SessionError::io(&tmp, "creating the segment"))?;
-    let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::default()))
-        .build();
+    let props = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::default())).build();
     let mut writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
     let mut rows = 0u64;
     for batch in batches {

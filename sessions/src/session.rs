@@ -117,7 +117,10 @@ impl Session {
     ) -> Result<StreamWriter<R>, SessionError> {
         let dir = stream_dir(&self.dir, R::STREAM);
         if !lock(&self.active).insert(R::STREAM) {
-            return Err(SessionError::Busy { path: dir, detail: format!("stream `{}` already has a writer", R::STREAM) });
+            return Err(SessionError::Busy {
+                path: dir,
+                detail: format!("stream `{}` already has a writer", R::STREAM),
+            });
         }
         let opened = self.prepare_stream::<R>(&dir).and_then(|()| StreamWriter::new(self.clone(), dir, policy));
         if opened.is_err() {

@@ -40,29 +40,19 @@ impl WalWriter {
 
     /// Appends `batch` and makes it durable (write, flush, fsync).
     pub fn append_durable(&mut self, batch: &RecordBatch) -> Result<(), SessionError> {
-        self.writer
-            .write(batch)
-            .map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.writer.write(batch).map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
         self.rows += batch.num_rows() as u64;
         self.sync()
     }
 
     fn sync(&mut self) -> Result<(), SessionError> {
-        self.writer
-            .flush()
-            .map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
-        self.writer
-            .get_ref()
-            .get_ref()
-            .sync_data()
-            .map_err(SessionError::io(&self.path, "fsync of the WAL"))
+        self.writer.flush().map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.writer.get_ref().get_ref().sync_data().map_err(SessionError::io(&self.path, "fsync of the WAL"))
     }
 
     /// Writes the end-of-stream marker and closes the file.
     pub fn finish(mut self) -> Result<PathBuf, SessionError> {
-        self.writer
-            .finish()
-            .map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.writer.finish().map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
         self.sync()?;
         Ok(self.path)
     }

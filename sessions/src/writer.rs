@@ -109,8 +109,8 @@ impl<R: StreamRecord> StreamWriter<R> {
         if self.pending.is_empty() {
             return Ok(None);
         }
-        let batch = to_batch(&self.pending)
-            .map_err(|source| SessionError::Schema { path: self.dir.clone(), source })?;
+        let batch =
+            to_batch(&self.pending).map_err(|source| SessionError::Schema { path: self.dir.clone(), source })?;
         if self.wal.is_none() {
             let seq = self.next_seq;
             self.next_seq += 1;

@@ -1,5 +1,7 @@
 //! The session store against known answers: round trips, flush policy, recovery, corruption.
 
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
 use std::path::Path;
 use std::sync::Arc;
 

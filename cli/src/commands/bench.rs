@@ -1,0 +1,113 @@
+//! `stretchcap bench ...`: benchmarks whose figures are written to docs/benchmarks.md.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use stretchcap_schemas::streams::{MocapFrame, MocapMarker};
+use stretchcap_schemas::{Clock, FrameIndex, HostTimeNs, SystemClock};
+use stretchcap_sessions::{Anchors, FlushPolicy, Session, StreamReader};
+
+/// `bench` subcommands.
+#[derive(clap::Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Sustained write throughput of the session store for mocap-sized rows.
+    Store {
+        /// Rows to write.
+        #[arg(long, default_value_t = 1_000_000)]
+        rows: u64,
+        /// Markers per mocap frame (the paper's sensors carry 21).
+        #[arg(long, default_value_t = 21)]
+        markers: i32,
+        /// Where to write the session (default: a fresh folder under the temp dir, removed after).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
+}
+
+/// Runs a `bench` subcommand.
+pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
+    match cmd {
+        BenchCommand::Store { rows, markers, dir } => store(rows, markers, dir),
+    }
+}
+
+fn mocap_frame(i: u64, markers: i32) -> MocapFrame {
+    MocapFrame {
+        frame: FrameIndex(i),
+        mocap_time_s: i as f64 / 240.0,
+        host_time_ns: HostTimeNs(i * 4_166_667),
+        markers: (0..markers)
+            .map(|m| MocapMarker {
+                track_id: m + 1000 * (i / 5000) as i32,
+                x_mm: (i as f32 * 0.01).sin() * 100.0 + m as f32,
+                y_mm: (i as f32 * 0.013).cos() * 80.0,
+                z_mm: 1200.0 + m as f32 * 3.0,
+                residual_mm: 0.2,
+                labeled: true,
+            })
+            .collect(),
+    }
+}
+
+fn dir_size(dir: &std::path::Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    entries
+        .flatten()
+        .map(|e| {
+            let p = e.path();
+            if p.is_dir() { dir_size(&p) } else { e.metadata().map_or(0, |m| m.len()) }
+        })
+        .sum()
+}
+
+fn store(rows: u64, markers: i32, dir: Option<PathBuf>) -> anyhow::Result<()> {
+    let keep = dir.is_some();
+    let dir =
+        dir.unwrap_or_else(|| std::env::temp_dir().join(format!("stretchcap-bench-store-{}", std::process::id())));
+    let clock = SystemClock::new();
+    let policy = FlushPolicy::default();
+    let anchors = Anchors { wall_origin_ns: clock.origin_wall().0, monotonic_start_ns: clock.now().0 };
+    let session = Session::create(&dir, serde_json::json!({"bench": "store"}), anchors, policy)
+        .with_context(|| format!("creating {}", dir.display()))?;
+    let frames: Vec<MocapFrame> = (0..1000).map(|i| mocap_frame(i, markers)).collect();
+    let mut writer = session.writer::<MocapFrame>()?;
+    let start = Instant::now();
+    for i in 0..rows {
+        let mut f = frames[(i % 1000) as usize].clone();
+        f.frame = FrameIndex(i);
+        writer.append(f, clock.now())?;
+    }
+    let stats = writer.close()?;
+    let elapsed = start.elapsed().as_secs_f64();
+    session.close(serde_json::json!({"clean": true}))?;
+    drop(session);
+    let on_disk = dir_size(&dir);
+    let read_start = Instant::now();
+    let read_back: usize =
+        StreamReader::<MocapFrame>::open(&dir)?.map(|b| b.map(|v| v.len())).sum::<Result<usize, _>>()?;
+    let read_elapsed = read_start.elapsed().as_secs_f64();
+    anyhow::ensure!(read_back as u64 == rows, "read back {read_back} rows of {rows}");
+    let arrow_mb = stats.bytes as f64 / 1e6;
+    println!(
+        "| rows | markers/row | flush policy | write rows/s | Arrow MB/s | fsyncs | segments | Parquet on disk | read rows/s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {rows} | {markers} | {} rows / {} ms, segment {} rows | {:.0} | {:.1} | {} | {} | {:.1} MB | {:.0} |",
+        policy.rows,
+        policy.interval_ms,
+        policy.segment_rows,
+        rows as f64 / elapsed,
+        arrow_mb / elapsed,
+        stats.flushes,
+        stats.segments,
+        on_disk as f64 / 1e6,
+        rows as f64 / read_elapsed,
+    );
+    println!("(paper's mocap rate: 240 frames/s, so the store sustains {:.0}x it)", rows as f64 / elapsed / 240.0);
+    if !keep {
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    Ok(())
+}

@@ -1,0 +1,79 @@
+//! `stretchcap inspect SESSION [--json]`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use stretchcap_sessions::{SessionSummary, inspect};
+
+/// Arguments of `inspect`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The session directory.
+    session: PathBuf,
+    /// Print JSON (a stable interface for scripts) instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `inspect`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let summary = inspect(&args.session).with_context(|| format!("inspecting {}", args.session.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_table(&summary);
+    }
+    Ok(())
+}
+
+fn seconds(ns: Option<u64>) -> String {
+    ns.map_or("-".into(), |t| format!("{:.3}", t as f64 * 1e-9))
+}
+
+fn print_table(s: &SessionSummary) {
+    println!(
+        "session {}  (format {}, stretchcap {}, {:?}{})",
+        s.session_id,
+        s.format_version,
+        s.software_version,
+        s.state,
+        if s.busy { ", being written by another process" } else { "" }
+    );
+    println!("{:<24} {:>10} {:>8} {:>12} {:>12} {:>7}", "stream", "rows", "segments", "first_s", "last_s", "schema");
+    for st in &s.streams {
+        println!(
+            "{:<24} {:>10} {:>8} {:>12} {:>12} {:>7}",
+            st.name,
+            st.rows,
+            st.segments,
+            seconds(st.first_ns),
+            seconds(st.last_ns),
+            st.schema_version.map_or("-".into(), |v| format!("v{v}"))
+        );
+        for broken in &st.broken_segments {
+            println!("  ! {broken}");
+        }
+        if st.open_wals > 0 {
+            println!("  {} write-ahead log(s) still open", st.open_wals);
+        }
+    }
+    if s.recovery.is_empty() {
+        println!("recovery: nothing to do ({} earlier recoveries)", s.recoveries_total.saturating_sub(0));
+    } else {
+        println!("recovery: {} rows recovered", s.recovered_rows);
+        for w in &s.recovery.wals {
+            println!(
+                "  {}/{}: {} rows{}{}",
+                w.stream,
+                w.file,
+                w.rows,
+                if w.discarded_bytes > 0 {
+                    format!(", {} torn bytes discarded", w.discarded_bytes)
+                } else {
+                    String::new()
+                },
+                w.quarantined.as_ref().map_or(String::new(), |q| format!(", original kept at {q}"))
+            );
+        }
+    }
+}

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Installs what stretchcap's build and tests need on a fresh machine (Debian, as root or
+# with sudo): the Rust toolchain must already be there. Safe to run again.
+set -euo pipefail
+
+need_apt=()
+command -v python3 >/dev/null 2>&1 || need_apt+=(python3 python3-pip)
+command -v pkg-config >/dev/null 2>&1 || need_apt+=(pkg-config)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq "${need_apt[@]}"
+fi
+
+# pyarrow: the interoperability test reads sessions with it, as a lab script would.
+if ! python3 -c "import pyarrow" >/dev/null 2>&1; then
+  python3 -m pip install --quiet --disable-pip-version-check pyarrow \
+    || python3 -m pip install --quiet --disable-pip-version-check --break-system-packages pyarrow
+fi
+python3 -c "import pyarrow; print('pyarrow', pyarrow.__version__)"
