@@ -9,12 +9,16 @@
 //!   pseudo-inverse computed once per layout (and once per set of missing rows).
 //! * [`physics`]: the NE555 readout, parasitic subtraction, `C/C0 = (A/A0)^2` and its
 //!   per-triangle form (eq. 7).
+//! * [`mesh`]: cells as triangle fans inside a constrained Delaunay triangulation (spade),
+//!   flat or closed into a cylinder; OBJ/PLY export.
 //! * [`naive`]: the mutual-capacitance scan that the paper's Fig. 5 shows ghosting, computed
 //!   honestly from the capacitor network.
 
 mod error;
+pub mod export;
 pub mod generate;
 mod layout;
+pub mod mesh;
 pub mod naive;
 pub mod physics;
 mod readout;
@@ -23,5 +27,6 @@ mod solve;
 pub use error::LayoutError;
 pub use layout::spec::{LayoutSpec, MarkerSpec, OutlineSpec, ShapeSpec, StripSpec, TopologySpec};
 pub use layout::{Cell, Layer, Layout, Strip, StripId, Topology};
+pub use mesh::{MeshError, MeshParams, SensorMesh, build_mesh};
 pub use readout::{Part, Readout, ReadoutRow};
 pub use solve::{CellSolver, SolveError};

@@ -5,7 +5,7 @@ use geo::{Area, BooleanOps, Buffer, Centroid, Coord, LineString, MultiPolygon, P
 use crate::layout::spec::ShapeSpec;
 
 /// Segments used to approximate a circle.
-pub const CIRCLE_SEGMENTS: usize = 48;
+pub const CIRCLE_SEGMENTS: usize = 32;
 
 fn ring(points: &[[f64; 2]]) -> LineString<f64> {
     LineString::from(points.iter().map(|p| Coord { x: p[0], y: p[1] }).collect::<Vec<_>>())

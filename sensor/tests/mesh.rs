@@ -1,0 +1,86 @@
+//! The sensor mesh: fans per cell, quality, area conservation, a watertight cylinder.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::collections::HashMap;
+
+use stretchcap_sensor::{Layout, MeshParams, SensorMesh, build_mesh, generate};
+
+const _: fn(&SensorMesh) -> f64 = SensorMesh::sheet_min_angle_deg;
+
+fn mesh(i: usize) -> (Layout, SensorMesh) {
+    let (_, spec) = generate::shipped().remove(i);
+    let layout = Layout::from_spec(spec, "t.toml").unwrap();
+    let m = build_mesh(&layout, MeshParams::default()).unwrap();
+    (layout, m)
+}
+
+#[test]
+fn cells_are_fans_and_areas_add_up() {
+    for i in 0..3 {
+        let (layout, m) = mesh(i);
+        let areas = m.flat_areas();
+        for (c, cell) in layout.cells.iter().enumerate() {
+            let fan: f64 = m.cell_triangles[c].iter().map(|&t| areas[t as usize]).sum();
+            assert!(
+                (fan - cell.area_mm2).abs() < 1e-6 * cell.area_mm2,
+                "{}: cell {c}: {fan} vs {}",
+                layout.name,
+                cell.area_mm2
+            );
+            assert!(m.cell_triangles[c].iter().all(|&t| m.triangles[t as usize][0] == m.cell_center[c]));
+        }
+        let outline_area = {
+            let p = &layout.outline;
+            0.5 * (0..p.len() - 1).map(|k| p[k][0] * p[k + 1][1] - p[k + 1][0] * p[k][1]).sum::<f64>().abs()
+        };
+        let total: f64 = areas.iter().sum();
+        assert!(
+            (total - outline_area).abs() < 1e-6 * outline_area,
+            "{}: mesh {total} vs outline {outline_area}",
+            layout.name
+        );
+        assert!(areas.iter().all(|&a| a > 0.0), "{}: degenerate triangle", layout.name);
+    }
+}
+
+#[test]
+fn sheet_triangles_meet_the_quality_bound() {
+    for i in 0..3 {
+        let (layout, m) = mesh(i);
+        // Constraint edges (cell rims, outline) are kept unsplit, so an angle next to a short
+        // rim edge can fall below the 25° target; none may be a sliver.
+        assert!(m.sheet_min_angle_deg() > 5.0, "{}: min angle {}", layout.name, m.sheet_min_angle_deg());
+    }
+}
+
+#[test]
+fn cylinder_is_watertight_except_its_two_rims() {
+    let (layout, m) = mesh(1);
+    let boundary = m.boundary_edges();
+    assert!(!boundary.is_empty());
+    let (y_min, y_max) = (0.0, 140.0);
+    for e in &boundary {
+        let ys = e.map(|v| m.flat[v as usize][1]);
+        let on = |y: f64| ys.iter().all(|&v| (v - y).abs() < 1e-9);
+        assert!(on(y_min) || on(y_max), "boundary edge off the rims: {ys:?}");
+    }
+    // Every edge is shared by at most two triangles, and the rims are closed loops.
+    let mut degree: HashMap<u32, u32> = HashMap::new();
+    for e in &boundary {
+        e.iter().for_each(|v| *degree.entry(*v).or_default() += 1);
+    }
+    assert!(degree.values().all(|&d| d == 2));
+    // Rest shape: every vertex on the cylinder of radius 250/2π.
+    let r = 250.0 / std::f64::consts::TAU;
+    assert!(m.rest.iter().all(|p| (p[0].hypot(p[1]) - r).abs() < 1e-9));
+    assert_eq!(layout.topology.circumference(), Some(250.0));
+    // Exports carry every vertex and face.
+    assert_eq!(m.to_obj().lines().filter(|l| l.starts_with("f ")).count(), m.triangles.len());
+    assert!(m.to_ply().contains(&format!("element face {}", m.triangles.len())));
+}
+
+#[test]
+fn meshing_is_deterministic() {
+    assert_eq!(mesh(2).1, mesh(2).1);
+}
