@@ -19,6 +19,9 @@ enum Command {
     /// Session configuration files.
     #[command(subcommand)]
     Config(commands::config::ConfigCommand),
+    /// Sensor layouts: validate, mesh, readout matrix, exports for fabrication.
+    #[command(subcommand)]
+    Layout(commands::layout::LayoutCommand),
     /// Benchmarks whose figures go into docs/benchmarks.md.
     #[command(subcommand)]
     Bench(commands::bench::BenchCommand),
@@ -36,6 +39,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Config(cmd) => commands::config::run(cmd),
+        Command::Layout(cmd) => commands::layout::run(cmd),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };
     match result {

@@ -84,3 +84,57 @@ fn inspect_of_a_missing_session_names_it() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/session"));
 }
+
+#[test]
+fn layout_check_json_matrix_and_exports() -> Result<(), Box<dyn std::error::Error>> {
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sensors/prototype-92.toml");
+    let out = stretchcap(&["layout", "check", layout, "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+    assert_eq!(v["cells"], 92);
+    assert_eq!((v["top_strips"].as_u64(), v["bottom_strips"].as_u64()), (Some(12), Some(12)));
+    assert_eq!((v["rows_m1"].as_u64(), v["rank"].as_u64()), (Some(92), Some(92)));
+    assert!(v["rows_m2"].as_u64().unwrap_or(0) > 0);
+    assert!(v["condition"].as_f64().unwrap_or(0.0) >= 1.0);
+    assert!(v["vertices"].as_u64().unwrap_or(0) > 92 && v["triangles"].as_u64().unwrap_or(0) > 92);
+    assert_eq!(v["markers"], 21);
+    assert_eq!(v["cell_strips"].as_array().map(Vec::len), Some(92));
+
+    let tmp = tempfile::tempdir()?;
+    let csv = tmp.path().join("m.csv");
+    let out = stretchcap(&["layout", "matrix", layout, "--out", csv.to_str().ok_or("path")?]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv)?;
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1 + 168, "a header and one line per measurement");
+    assert_eq!(lines[0].split(',').count(), 2 + 92);
+    assert!(lines[1..].iter().all(|l| l.split(',').skip(2).all(|e| e == "0" || e == "1")));
+
+    let dir = tmp.path().join("export");
+    let out = stretchcap(&["layout", "export", layout, "--out", dir.to_str().ok_or("path")?]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["schedule.csv", "schedule.json", "etch-top.svg", "etch-bottom.svg", "outline-cut.svg"] {
+        assert!(std::fs::metadata(dir.join(f))?.len() > 100, "{f}");
+    }
+    let schedule: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("schedule.json"))?)?;
+    assert_eq!(schedule.as_array().map(Vec::len), Some(168));
+
+    let obj = tmp.path().join("m.obj");
+    let out = stretchcap(&["layout", "mesh", layout, "--out", obj.to_str().ok_or("path")?]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read_to_string(&obj)?.lines().any(|l| l.starts_with("f ")));
+    Ok(())
+}
+
+#[test]
+fn a_bad_layout_file_names_itself() -> Result<(), Box<dyn std::error::Error>> {
+    let tmp = tempfile::tempdir()?;
+    let bad = tmp.path().join("open.toml");
+    let good = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sensors/paper-3x2.toml"))?;
+    std::fs::write(&bad, good.replace("[0.0, 60.0], [0.0, 0.0]]", "[0.0, 60.0]]"))?;
+    let out = stretchcap(&["layout", "check", bad.to_str().ok_or("path")?]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("open.toml") && err.contains("outline is open"), "{err}");
+    Ok(())
+}

@@ -23,12 +23,28 @@ pub enum BenchCommand {
         #[arg(long)]
         dir: Option<PathBuf>,
     },
+    /// The readout on each layout: noise RMS with M^I alone and with M^II, solve time per frame.
+    Sensor {
+        /// Layout files.
+        #[arg(default_values_t = ["config/sensors/paper-3x2.toml".to_string(), "config/sensors/prototype-92.toml".to_string(), "config/sensors/biceps-144.toml".to_string()])]
+        layouts: Vec<String>,
+        /// Measurement noise, pF (standard deviation per combination reading).
+        #[arg(long, default_value_t = 0.05)]
+        sigma_pf: f64,
+        /// Noisy rounds per layout.
+        #[arg(long, default_value_t = 2000)]
+        rounds: usize,
+        /// RNG seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 /// Runs a `bench` subcommand.
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Store { rows, markers, dir } => store(rows, markers, dir),
+        BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => sensor(&layouts, sigma_pf, rounds, seed),
     }
 }
 
@@ -109,5 +125,64 @@ fn store(rows: u64, markers: i32, dir: Option<PathBuf>) -> anyhow::Result<()> {
     if !keep {
         std::fs::remove_dir_all(&dir).ok();
     }
+    Ok(())
+}
+
+fn gaussian(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+    use rand::Rng;
+    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+fn sensor(layouts: &[String], sigma: f64, rounds: usize, seed: u64) -> anyhow::Result<()> {
+    use rand::{Rng, SeedableRng};
+    use stretchcap_sensor::{CellSolver, Readout, physics};
+    println!(
+        "| layout | cells | rows M^I + M^II | cond(M^I) | cond(M) | RMS cell error M^I | RMS cell error M^I+M^II | solve µs/frame |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for file in layouts {
+        let layout = super::layout::load(std::path::Path::new(file))?;
+        let full = Readout::for_layout(&layout);
+        let mandatory = full.mandatory_only();
+        // Rest capacitances of the cells (ε_r = 2.8, 200 µm dielectric), stretched by up to 2x.
+        let rest: Vec<f64> = layout.cells.iter().map(|c| physics::plate_capacitance_pf(c.area_mm2, 2.8, 0.2)).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut rms = Vec::new();
+        let mut conds = Vec::new();
+        let mut timing = 0.0;
+        for readout in [&mandatory, &full] {
+            let solver = CellSolver::new(readout)?;
+            conds.push(solver.condition());
+            let mut sum = 0.0;
+            let mut solve_s = 0.0;
+            for _ in 0..rounds {
+                let truth: Vec<f64> = rest.iter().map(|c| c * rng.random_range(1.0..4.0)).collect();
+                let noisy: Vec<f64> = readout.measure(&truth).iter().map(|m| m + sigma * gaussian(&mut rng)).collect();
+                let start = Instant::now();
+                let got = solver.solve(&noisy)?;
+                solve_s += start.elapsed().as_secs_f64();
+                sum += got.iter().zip(&truth).map(|(g, t)| (g - t).powi(2)).sum::<f64>();
+            }
+            rms.push((sum / (rounds * layout.cells.len()) as f64).sqrt());
+            timing = solve_s / rounds as f64;
+        }
+        println!(
+            "| {} | {} | {} + {} | {:.1} | {:.2} | {:.4} pF | {:.4} pF | {:.1} |",
+            layout.name,
+            layout.cells.len(),
+            full.rows_mandatory(),
+            full.rows_extra(),
+            conds[0],
+            conds[1],
+            rms[0],
+            rms[1],
+            timing * 1e6
+        );
+    }
+    println!(
+        "(σ = {sigma} pF per reading, {rounds} rounds per layout, seed {seed}; cells at 1–4x their rest capacitance)"
+    );
     Ok(())
 }
