@@ -313,6 +313,34 @@ impl SensorMesh {
             .fold(180.0, f64::min)
     }
 
+    /// Each triangle's area in 3D for vertex positions `positions` (same order as `rest`), mm².
+    pub fn areas_3d(&self, positions: &[[f64; 3]]) -> Vec<f64> {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let (u, w) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+                let n = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+                0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+            })
+            .collect()
+    }
+
+    /// Each cell's capacitance ratio `C/C0` when the mesh is deformed to `positions`, from
+    /// its triangles' rest and current areas (paper eq. 7).
+    pub fn cell_capacitance_ratios(&self, positions: &[[f64; 3]]) -> Vec<f64> {
+        let rest = self.areas_3d(&self.rest);
+        let now = self.areas_3d(positions);
+        self.cell_triangles
+            .iter()
+            .map(|tris| {
+                let r: Vec<f64> = tris.iter().map(|&t| rest[t as usize]).collect();
+                let a: Vec<f64> = tris.iter().map(|&t| now[t as usize]).collect();
+                crate::physics::capacitance_ratio_elements(&r, &a)
+            })
+            .collect()
+    }
+
     /// The mesh at its rest shape as Wavefront OBJ text.
     pub fn to_obj(&self) -> String {
         let mut s = String::from("# stretchcap sensor mesh (rest shape, mm)\n");

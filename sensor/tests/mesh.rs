@@ -84,3 +84,25 @@ fn cylinder_is_watertight_except_its_two_rims() {
 fn meshing_is_deterministic() {
     assert_eq!(mesh(2).1, mesh(2).1);
 }
+
+#[test]
+fn eq7_on_the_mesh_gives_the_square_law_for_uniform_stretch_and_localizes_a_bump() {
+    let (layout, m) = mesh(0);
+    // Uniform in-plane stretch by s: every area grows by s², so C/C0 = s⁴.
+    let s = 1.2;
+    let scaled: Vec<[f64; 3]> = m.rest.iter().map(|p| [p[0] * s, p[1] * s, p[2]]).collect();
+    for r in m.cell_capacitance_ratios(&scaled) {
+        assert!((r - s.powi(4)).abs() < 1e-9, "{r}");
+    }
+    // Lift one cell's fan center: only that cell's capacitance changes.
+    let mut bumped = m.rest.clone();
+    bumped[m.cell_center[2] as usize][2] += 3.0;
+    let ratios = m.cell_capacitance_ratios(&bumped);
+    for (c, r) in ratios.iter().enumerate() {
+        if c == 2 {
+            assert!(*r > 1.0, "the bumped cell {} must read higher", layout.cell_name(c));
+        } else {
+            assert!((r - 1.0).abs() < 1e-12);
+        }
+    }
+}
