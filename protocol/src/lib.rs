@@ -1,0 +1,6 @@
+//! Wire codecs shared by the emulators (which encode) and the acquisition stages (which
+//! decode). Pure: bytes in, frames out; no I/O, so every decoder can be fuzzed directly.
+//!
+//! * [`board`]: the sensor board's serial protocol (COBS framing, versioned, CRC-32).
+
+pub mod board;

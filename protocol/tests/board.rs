@@ -1,0 +1,120 @@
+//! The board codec: round trips, fragmentation, and every injected fault rejected.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use stretchcap_protocol::board::{
+    BoardDecoder, BoardFrame, Decoded, FrameError, FrameKind, MAX_ENCODED_LEN, decode_payload,
+};
+
+fn frame(i: u32, channels: usize) -> BoardFrame {
+    BoardFrame {
+        kind: FrameKind::Reading,
+        device_time_us: 1_000_000u32.wrapping_mul(i).wrapping_add(u32::MAX - 5_000_000),
+        round: i / 168,
+        step: (i % 168) as u16,
+        gate_us: 700,
+        counts: (0..channels).map(|c| 18 + c as u32 * 3 + i % 7).collect(),
+    }
+}
+
+fn frames_of(out: Vec<Decoded>) -> Vec<BoardFrame> {
+    out.into_iter().filter_map(|d| if let Decoded::Frame(f) = d { Some(f) } else { None }).collect()
+}
+
+#[test]
+fn frames_round_trip_in_any_fragmentation() {
+    let sent: Vec<BoardFrame> = (0..500).map(|i| frame(i, 1 + (i as usize % 4))).collect();
+    let wire: Vec<u8> = sent.iter().flat_map(BoardFrame::encode).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut dec = BoardDecoder::new();
+    let mut got = Vec::new();
+    let mut rest = &wire[..];
+    while !rest.is_empty() {
+        let n = rng.random_range(1..=rest.len().min(37));
+        got.extend(frames_of(dec.push(&rest[..n])));
+        rest = &rest[n..];
+    }
+    assert_eq!(got, sent);
+    assert_eq!(dec.stats().rejected, 0);
+    let boot =
+        BoardFrame { kind: FrameKind::Boot, device_time_us: 12, round: 0, step: 0, gate_us: 700, counts: vec![] };
+    assert_eq!(frames_of(BoardDecoder::new().push(&boot.encode())), vec![boot]);
+}
+
+#[test]
+fn encoded_frames_contain_no_zero_but_their_delimiter() {
+    let f = BoardFrame {
+        kind: FrameKind::Parasitic,
+        device_time_us: 0,
+        round: 0,
+        step: 0,
+        gate_us: 0,
+        counts: vec![0, 0, 256],
+    };
+    let e = f.encode();
+    assert_eq!(e.iter().filter(|&&b| b == 0).count(), 1);
+    assert_eq!(e.last(), Some(&0));
+    assert_eq!(frames_of(BoardDecoder::new().push(&e)), vec![f]);
+}
+
+/// Corrupting, dropping or inserting bytes anywhere never yields a frame that was not sent,
+/// every fault is counted, and the decoder recovers for the frames after it.
+#[test]
+fn injected_faults_are_rejected_counted_and_recovered_from() {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let mut corrupt_accepted = 0;
+    for trial in 0..5_000 {
+        let sent: Vec<BoardFrame> = (0..3).map(|i| frame(trial * 3 + i, 2)).collect();
+        let mut wire: Vec<u8> = sent.iter().flat_map(BoardFrame::encode).collect();
+        let first_len = sent[0].encode().len();
+        let pos = rng.random_range(0..first_len);
+        match trial % 3 {
+            0 => wire[pos] ^= rng.random_range(1..=255u8),
+            1 => {
+                wire.remove(pos);
+            }
+            _ => wire.insert(pos, rng.random()),
+        }
+        let mut dec = BoardDecoder::new();
+        let got = frames_of(dec.push(&wire));
+        corrupt_accepted += got.iter().filter(|f| !sent.contains(f)).count();
+        // The last frame is always intact and must be decoded.
+        assert!(got.contains(&sent[2]), "trial {trial}: lost the frame after the fault");
+        if !got.contains(&sent[0]) {
+            assert!(dec.stats().rejected >= 1, "trial {trial}: a damaged frame was neither decoded nor counted");
+        }
+    }
+    assert_eq!(corrupt_accepted, 0, "corrupt frames accepted");
+}
+
+#[test]
+fn garbage_without_delimiter_is_dropped_and_resynced() {
+    let mut dec = BoardDecoder::new();
+    let garbage = vec![0xAAu8; MAX_ENCODED_LEN * 3];
+    assert!(dec.push(&garbage).is_empty());
+    assert_eq!(dec.pending(), MAX_ENCODED_LEN, "memory stays bounded");
+    let good = frame(7, 1);
+    let mut wire = vec![0u8];
+    wire.extend(good.encode());
+    let out = dec.push(&wire);
+    assert_eq!(
+        out[0],
+        Decoded::Rejected { bytes: MAX_ENCODED_LEN * 3 + 1, error: FrameError::TooLong(MAX_ENCODED_LEN) }
+    );
+    assert_eq!(frames_of(out), vec![good]);
+    assert_eq!(dec.stats().rejected_bytes, (MAX_ENCODED_LEN * 3 + 1) as u64);
+}
+
+#[test]
+fn payload_errors_name_what_is_wrong() {
+    let mut p = frame(1, 1).payload();
+    assert_eq!(decode_payload(&p[..10]), Err(FrameError::TooShort(10)));
+    p[0] = 9; // version, with a fixed CRC
+    let n = p.len();
+    let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&p[..n - 4]);
+    p[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    assert_eq!(decode_payload(&p), Err(FrameError::Version(9)));
+    assert_eq!(frame(1, 1).frequency_hz(0), Some(19.0 * 1e6 / 700.0));
+}
