@@ -11,10 +11,16 @@
 //! | 2 | 4 | board clock at the end of the gate, µs (`u32`, wraps every 71.6 min; the host unwraps) |
 //! | 6 | 4 | round counter (`u32`, 0 after boot) |
 //! | 10 | 2 | step in the switching schedule (`u16`) |
-//! | 12 | 4 | gate time in µs over which NE555 periods were counted |
-//! | 16 | 1 | `n`: channels (sub-sensors measured in parallel in this step; 0 for boot) |
-//! | 17 | 4·n | raw counts: NE555 periods per channel in the gate |
-//! | 17+4n | 4 | CRC-32 (ISO-HDLC) of bytes `0 .. 17+4n` |
+//! | 12 | 4 | timer frequency, Hz (the input-capture timer that times the NE555 output) |
+//! | 16 | 2 | NE555 periods timed per reading |
+//! | 18 | 1 | `n`: channels (sub-sensors measured in parallel in this step; 0 for boot) |
+//! | 19 | 4·n | raw counts: timer ticks that `periods` NE555 periods took, per channel |
+//! | 19+4n | 4 | CRC-32 (ISO-HDLC) of bytes `0 .. 19+4n` |
+//!
+//! The NE555 frequency of a channel is `periods · timer_hz / ticks`. Timing whole periods
+//! with a fast timer, as a microcontroller's input capture does, resolves a reading to
+//! about one timer tick. Counting periods in a fixed gate would quantize it to a whole
+//! period, 10 % at the paper's 8 Hz round rate.
 //!
 //! A `parasitic` frame carries, once per round, the counts read on two unconnected pads;
 //! the host subtracts that capacitance from every reading of the round.
@@ -30,7 +36,7 @@ pub const MAX_ENCODED_LEN: usize = 1100;
 /// The most channels a frame may carry.
 pub const MAX_CHANNELS: usize = 255;
 
-const HEADER_LEN: usize = 17;
+const HEADER_LEN: usize = 19;
 const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 
 /// What a frame reports.
@@ -74,17 +80,19 @@ pub struct BoardFrame {
     pub round: u32,
     /// The step within the round.
     pub step: u16,
-    /// The gate time, µs.
-    pub gate_us: u32,
-    /// NE555 periods counted per channel.
+    /// The input-capture timer's frequency, Hz.
+    pub timer_hz: u32,
+    /// NE555 periods timed per reading.
+    pub periods: u16,
+    /// Timer ticks the periods took, per channel.
     pub counts: Vec<u32>,
 }
 
 impl BoardFrame {
-    /// The NE555 frequency of channel `i`, Hz.
+    /// The NE555 frequency of channel `i`, Hz (`periods · timer_hz / ticks`).
     pub fn frequency_hz(&self, i: usize) -> Option<f64> {
-        let c = *self.counts.get(i)?;
-        (self.gate_us > 0).then(|| f64::from(c) * 1e6 / f64::from(self.gate_us))
+        let ticks = *self.counts.get(i)?;
+        (ticks > 0).then(|| f64::from(self.periods) * f64::from(self.timer_hz) / f64::from(ticks))
     }
 
     /// The frame's payload (before COBS), with its CRC.
@@ -96,7 +104,8 @@ impl BoardFrame {
         p.extend_from_slice(&self.device_time_us.to_le_bytes());
         p.extend_from_slice(&self.round.to_le_bytes());
         p.extend_from_slice(&self.step.to_le_bytes());
-        p.extend_from_slice(&self.gate_us.to_le_bytes());
+        p.extend_from_slice(&self.timer_hz.to_le_bytes());
+        p.extend_from_slice(&self.periods.to_le_bytes());
         p.push(n as u8);
         for c in &self.counts[..n] {
             p.extend_from_slice(&c.to_le_bytes());
@@ -160,7 +169,7 @@ pub fn decode_payload(p: &[u8]) -> Result<BoardFrame, FrameError> {
     }
     let kind = FrameKind::from_code(body[1]).ok_or(FrameError::Kind(body[1]))?;
     let u32_at = |i: usize| u32::from_le_bytes([body[i], body[i + 1], body[i + 2], body[i + 3]]);
-    let n = usize::from(body[16]);
+    let n = usize::from(body[18]);
     if body.len() != HEADER_LEN + 4 * n {
         return Err(FrameError::Length { channels: n, len: p.len() });
     }
@@ -169,7 +178,8 @@ pub fn decode_payload(p: &[u8]) -> Result<BoardFrame, FrameError> {
         device_time_us: u32_at(2),
         round: u32_at(6),
         step: u16::from_le_bytes([body[10], body[11]]),
-        gate_us: u32_at(12),
+        timer_hz: u32_at(12),
+        periods: u16::from_le_bytes([body[16], body[17]]),
         counts: (0..n).map(|k| u32_at(HEADER_LEN + 4 * k)).collect(),
     })
 }

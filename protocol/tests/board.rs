@@ -14,7 +14,8 @@ fn frame(i: u32, channels: usize) -> BoardFrame {
         device_time_us: 1_000_000u32.wrapping_mul(i).wrapping_add(u32::MAX - 5_000_000),
         round: i / 168,
         step: (i % 168) as u16,
-        gate_us: 700,
+        timer_hz: 90_000_000,
+        periods: 16,
         counts: (0..channels).map(|c| 18 + c as u32 * 3 + i % 7).collect(),
     }
 }
@@ -38,8 +39,15 @@ fn frames_round_trip_in_any_fragmentation() {
     }
     assert_eq!(got, sent);
     assert_eq!(dec.stats().rejected, 0);
-    let boot =
-        BoardFrame { kind: FrameKind::Boot, device_time_us: 12, round: 0, step: 0, gate_us: 700, counts: vec![] };
+    let boot = BoardFrame {
+        kind: FrameKind::Boot,
+        device_time_us: 12,
+        round: 0,
+        step: 0,
+        timer_hz: 90_000_000,
+        periods: 16,
+        counts: vec![],
+    };
     assert_eq!(frames_of(BoardDecoder::new().push(&boot.encode())), vec![boot]);
 }
 
@@ -50,7 +58,8 @@ fn encoded_frames_contain_no_zero_but_their_delimiter() {
         device_time_us: 0,
         round: 0,
         step: 0,
-        gate_us: 0,
+        timer_hz: 0,
+        periods: 0,
         counts: vec![0, 0, 256],
     };
     let e = f.encode();
@@ -116,5 +125,5 @@ fn payload_errors_name_what_is_wrong() {
     let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&p[..n - 4]);
     p[n - 4..].copy_from_slice(&crc.to_le_bytes());
     assert_eq!(decode_payload(&p), Err(FrameError::Version(9)));
-    assert_eq!(frame(1, 1).frequency_hz(0), Some(19.0 * 1e6 / 700.0));
+    assert_eq!(frame(1, 1).frequency_hz(0), Some(16.0 * 90e6 / 19.0));
 }
