@@ -16,8 +16,10 @@ use crate::error::SpineError;
 use crate::messages::{CloseStream, Drain, Rows};
 use crate::stage::{StageContext, restart_in_place};
 
-/// How long a restarted recorder waits for its previous incarnation to release the stream.
-const REOPEN_TIMEOUT: Duration = Duration::from_secs(5);
+/// How often, and how far apart, a restarted recorder tries to take over its stream while
+/// its previous incarnation releases it (5 s in all).
+const REOPEN_ATTEMPTS: u32 = 1_000;
+const REOPEN_PAUSE: Duration = Duration::from_millis(5);
 
 /// The recorder's arguments (cloned on every restart).
 pub struct RecorderArgs<R: StreamRecord> {
@@ -77,13 +79,14 @@ impl<R: StreamRecord> Recorder<R> {
 }
 
 async fn open_writer<R: StreamRecord>(args: &RecorderArgs<R>) -> Result<StreamWriter<R>, SpineError> {
-    let deadline = tokio::time::Instant::now() + REOPEN_TIMEOUT;
+    let mut attempts = 0;
     loop {
         match args.session.writer::<R>() {
             Ok(w) => return Ok(w),
             // The previous incarnation may still be shutting down.
-            Err(SessionError::Busy { .. }) if tokio::time::Instant::now() < deadline => {
-                tokio::time::sleep(Duration::from_millis(5)).await;
+            Err(SessionError::Busy { .. }) if attempts < REOPEN_ATTEMPTS => {
+                attempts += 1;
+                tokio::time::sleep(REOPEN_PAUSE).await;
             }
             Err(e) => return Err(e.into()),
         }

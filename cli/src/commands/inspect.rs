@@ -58,7 +58,7 @@ fn print_table(s: &SessionSummary) {
         }
     }
     if s.recovery.is_empty() {
-        println!("recovery: nothing to do ({} earlier recoveries)", s.recoveries_total.saturating_sub(0));
+        println!("recovery: nothing to do ({} recoveries in the session's history)", s.recoveries_total);
     } else {
         println!("recovery: {} rows recovered", s.recovered_rows);
         for w in &s.recovery.wals {
