@@ -128,15 +128,9 @@ fn store(rows: u64, markers: i32, dir: Option<PathBuf>) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn gaussian(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
-    use rand::Rng;
-    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 fn sensor(layouts: &[String], sigma: f64, rounds: usize, seed: u64) -> anyhow::Result<()> {
     use rand::{Rng, SeedableRng};
+    use rand_distr::StandardNormal;
     use stretchcap_sensor::{CellSolver, Readout, physics};
     println!(
         "| layout | cells | rows M^I + M^II | cond(M^I) | cond(M) | RMS cell error M^I | RMS cell error M^I+M^II | solve µs/frame |"
@@ -159,7 +153,8 @@ fn sensor(layouts: &[String], sigma: f64, rounds: usize, seed: u64) -> anyhow::R
             let mut solve_s = 0.0;
             for _ in 0..rounds {
                 let truth: Vec<f64> = rest.iter().map(|c| c * rng.random_range(1.0..4.0)).collect();
-                let noisy: Vec<f64> = readout.measure(&truth).iter().map(|m| m + sigma * gaussian(&mut rng)).collect();
+                let noisy: Vec<f64> =
+                    readout.measure(&truth).iter().map(|m| m + sigma * rng.sample::<f64, _>(StandardNormal)).collect();
                 let start = Instant::now();
                 let got = solver.solve(&noisy)?;
                 solve_s += start.elapsed().as_secs_f64();
