@@ -126,11 +126,6 @@ impl Spawner {
         &self.registry
     }
 
-    /// The session config.
-    pub fn config(&self) -> &SessionConfig {
-        &self.config
-    }
-
     /// A new context for stage `name`.
     pub fn stage_context(&self, name: &str) -> StageContext {
         let limits = self.config.stage(stage_kind(name));

@@ -30,9 +30,4 @@ impl HostTimeNs {
     pub fn saturating_since(self, earlier: HostTimeNs) -> u64 {
         self.0.saturating_sub(earlier.0)
     }
-
-    /// This time plus `ns` nanoseconds.
-    pub fn plus_ns(self, ns: u64) -> HostTimeNs {
-        HostTimeNs(self.0.saturating_add(ns))
-    }
 }

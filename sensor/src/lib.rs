@@ -26,7 +26,7 @@ mod solve;
 
 pub use error::LayoutError;
 pub use layout::spec::{LayoutSpec, MarkerSpec, OutlineSpec, ShapeSpec, StripSpec, TopologySpec};
-pub use layout::{Cell, Layer, Layout, Strip, StripId, Topology};
+pub use layout::{Cell, Layer, Layout, Strip, Topology};
 pub use mesh::{MeshError, MeshParams, SensorMesh, build_mesh};
 pub use readout::{Part, Readout, ReadoutRow};
 pub use solve::{CellSolver, SolveError};

@@ -18,21 +18,6 @@ pub use mocap::{MocapFrame, MocapMarker};
 pub use predictions::ModelPrediction;
 pub use synced::{SyncQuality, SyncedFrame, SyncedMarker};
 
-/// The names of every stream defined here, with their schema versions.
-pub fn all_streams() -> Vec<(&'static str, u32)> {
-    use crate::StreamRecord;
-    vec![
-        (BoardReading::STREAM, BoardReading::VERSION),
-        (CellFrame::STREAM, CellFrame::VERSION),
-        (MocapFrame::STREAM, MocapFrame::VERSION),
-        (SyncedFrame::STREAM, SyncedFrame::VERSION),
-        (LabelAssignment::STREAM, LabelAssignment::VERSION),
-        (ModelPrediction::STREAM, ModelPrediction::VERSION),
-        (ReconstructedMesh::STREAM, ReconstructedMesh::VERSION),
-        (PipelineEvent::STREAM, PipelineEvent::VERSION),
-    ]
-}
-
 #[cfg(test)]
 pub(crate) mod roundtrip {
     use crate::{StreamRecord, from_batch, schema_of, to_batch};

@@ -21,15 +21,6 @@ pub enum Layer {
     Bottom,
 }
 
-/// A strip: its layer and its index within it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct StripId {
-    /// The layer.
-    pub layer: Layer,
-    /// Index within the layer, in file order.
-    pub index: usize,
-}
-
 /// The topology the sensor is worn in.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Topology {
@@ -186,14 +177,6 @@ impl Layout {
             frame,
             spec,
         })
-    }
-
-    /// The strip with id `id`.
-    pub fn strip(&self, id: StripId) -> &Strip {
-        match id.layer {
-            Layer::Top => &self.top[id.index],
-            Layer::Bottom => &self.bottom[id.index],
-        }
     }
 
     /// Each cell's `[top, bottom]` strip indices, in cell order.
