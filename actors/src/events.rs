@@ -4,7 +4,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use kameo::actor::Recipient;
-use kameo::error::SendError;
 use stretchcap_schemas::SharedClock;
 use stretchcap_schemas::streams::{EventKind, PipelineEvent};
 
@@ -80,12 +79,9 @@ impl EventSink {
     fn deliver(&self, events: Vec<PipelineEvent>) {
         let Some(target) = self.inner.target.get() else { return };
         let n = events.len() as u64;
-        match target.tell(Rows(events)).try_send() {
-            Ok(()) => {}
-            Err(SendError::MailboxFull(_) | SendError::ActorNotRunning(_) | SendError::ActorRestarting(_)) | Err(_) => {
-                let lost = self.inner.lost.fetch_add(n, Ordering::Relaxed) + n;
-                tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
-            }
+        if target.tell(Rows(events)).try_send().is_err() {
+            let lost = self.inner.lost.fetch_add(n, Ordering::Relaxed) + n;
+            tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
         }
     }
 

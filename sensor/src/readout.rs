@@ -88,12 +88,7 @@ impl Readout {
             let group_cells = layout.cells.iter().filter(|c| c.group == group).count();
             let is_cell = |t: usize, b: usize| cell_strips.iter().any(|c| c[0] == t && c[1] == b);
             let mut candidates: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
-            for c in cell_strips
-                .iter()
-                .filter(|c| layout.cells.iter().any(|x| x.group == group && x.top == c[0] && x.bottom == c[1]))
-            {
-                candidates.push((vec![c[0]], vec![c[1]]));
-            }
+            candidates.extend(layout.cells.iter().filter(|c| c.group == group).map(|c| (vec![c.top], vec![c.bottom])));
             for &b in &bottoms {
                 for &t in &tops {
                     if !is_cell(t, b) {

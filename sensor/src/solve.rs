@@ -113,22 +113,20 @@ impl CellSolver {
         let mut key = missing.to_vec();
         key.sort_unstable();
         key.dedup();
-        if !self.missing.contains_key(&key) {
-            if self.missing.len() >= MISSING_CACHE {
-                self.missing.clear();
-            }
-            let kept: Vec<Vec<f64>> = (0..self.matrix.len())
-                .filter(|i| key.binary_search(i).is_err())
-                .map(|i| self.matrix[i].clone())
-                .collect();
-            self.missing.insert(key.clone(), pinv_of(&kept, self.cells));
+        if self.missing.len() >= MISSING_CACHE && !self.missing.contains_key(&key) {
+            self.missing.clear();
         }
         let present: Vec<f64> =
             (0..measured.len()).filter(|i| key.binary_search(i).is_err()).map(|i| measured[i]).collect();
-        match self.missing.get(&key) {
-            Some(Ok(p)) => Ok(apply(p, &present, self.cells)),
-            Some(Err(e)) => Err(e.clone()),
-            None => Err(SolveError::Svd),
+        let (matrix, cells) = (&self.matrix, self.cells);
+        let pinv = self.missing.entry(key).or_insert_with_key(|key| {
+            let kept: Vec<Vec<f64>> =
+                (0..matrix.len()).filter(|i| key.binary_search(i).is_err()).map(|i| matrix[i].clone()).collect();
+            pinv_of(&kept, cells)
+        });
+        match pinv {
+            Ok(p) => Ok(apply(p, &present, cells)),
+            Err(e) => Err(e.clone()),
         }
     }
 }

@@ -111,17 +111,16 @@ impl<R: StreamRecord> StreamWriter<R> {
         }
         let batch =
             to_batch(&self.pending).map_err(|source| SessionError::Schema { path: self.dir.clone(), source })?;
-        if self.wal.is_none() {
-            let seq = self.next_seq;
-            self.next_seq += 1;
-            self.wal = Some(WalWriter::create(&wal_path(&self.dir, seq), &self.schema)?);
-            self.wal_seq = seq;
-        }
-        let result = match self.wal.as_mut() {
-            Some(wal) => wal.append_durable(&batch),
-            None => Ok(()),
+        let wal = match &mut self.wal {
+            Some(wal) => wal,
+            None => {
+                let seq = self.next_seq;
+                self.next_seq += 1;
+                self.wal_seq = seq;
+                self.wal.insert(WalWriter::create(&wal_path(&self.dir, seq), &self.schema)?)
+            }
         };
-        if let Err(e) = result {
+        if let Err(e) = wal.append_durable(&batch) {
             // A half-written IPC message poisons the file: start a fresh WAL next time;
             // recovery keeps this one's intact batches.
             self.wal = None;
