@@ -143,6 +143,21 @@ impl Spawner {
         A: Actor + Message<Drain, Reply = ()>,
         A::Args: Clone + Sync,
     {
+        let actor_ref = self.spawn_stage::<A>(name, args).await;
+        self.drain_order
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((name.to_string(), actor_ref.clone().reply_recipient::<Drain>()));
+        actor_ref
+    }
+
+    /// Spawns a stage under the supervisor and waits until it has started, without
+    /// scheduling its drain.
+    async fn spawn_stage<A>(&self, name: &str, args: A::Args) -> ActorRef<A>
+    where
+        A: Actor,
+        A::Args: Clone + Sync,
+    {
         let cfg = self.config.stage(stage_kind(name));
         // Restarts happen in place (see `restart_in_place`); the kameo supervisor only
         // observes a stage that stops for good.
@@ -154,10 +169,6 @@ impl Spawner {
         // kameo drops if one of them panics: nobody may send before the stage is up.
         actor_ref.wait_for_startup().await;
         self.ids.lock().unwrap_or_else(|p| p.into_inner()).insert(actor_ref.id(), name.to_string());
-        self.drain_order
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .push((name.to_string(), actor_ref.clone().reply_recipient::<Drain>()));
         actor_ref
     }
 
@@ -173,9 +184,19 @@ impl Spawner {
 
     /// Spawns the recorder of stream `R` into `session` (stage `recorder.STREAM`).
     pub async fn recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
+        let recorder = self.spawn_recorder::<R>(session).await;
+        self.drain_order
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((format!("recorder.{}", R::STREAM), recorder.clone().reply_recipient::<Drain>()));
+        recorder
+    }
+
+    /// Spawns the recorder of stream `R` and schedules its stream to be closed at shutdown.
+    async fn spawn_recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
         let name = format!("recorder.{}", R::STREAM);
         let args = RecorderArgs::<R>::new(session.clone(), self.stage_context(&name));
-        let recorder = self.supervise::<Recorder<R>>(&name, args).await;
+        let recorder = self.spawn_stage::<Recorder<R>>(&name, args).await;
         self.closers
             .lock()
             .unwrap_or_else(|p| p.into_inner())
@@ -186,14 +207,9 @@ impl Spawner {
     /// Spawns the `pipeline_events` recorder and attaches the event sink to it. It is drained
     /// last at shutdown, after every other stage.
     pub async fn record_events(&self, session: &Arc<Session>) -> ActorRef<Recorder<PipelineEvent>> {
-        let recorder = self.recorder::<PipelineEvent>(session).await;
-        {
-            let mut order = self.drain_order.lock().unwrap_or_else(|p| p.into_inner());
-            if let Some(pos) = order.iter().position(|(n, _)| n == "recorder.pipeline_events") {
-                let (_, r) = order.remove(pos);
-                *self.events_recorder.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
-            }
-        }
+        let recorder = self.spawn_recorder::<PipelineEvent>(session).await;
+        *self.events_recorder.lock().unwrap_or_else(|p| p.into_inner()) =
+            Some(recorder.clone().reply_recipient::<Drain>());
         self.events.attach(recorder.clone().recipient::<Rows<PipelineEvent>>());
         recorder
     }
