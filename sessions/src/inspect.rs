@@ -1,11 +1,9 @@
 //! A summary of a session for people and scripts (`stretchcap inspect`).
 
-use std::fs::File;
 use std::path::Path;
 
 use arrow::array::UInt64Array;
 use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Serialize;
 use stretchcap_schemas::{TIME_COLUMN_KEY, schema_version_of};
 
@@ -14,6 +12,7 @@ use crate::flush::FlushPolicy;
 use crate::manifest::{Manifest, SessionState};
 use crate::paths::{FileKind, list_stream_files, stream_dir};
 use crate::recovery::RecoveryReport;
+use crate::segment::{footer_rows, open_footer};
 use crate::session::{Session, stream_names};
 
 /// One stream's summary.
@@ -133,10 +132,9 @@ struct Span {
 /// Rows, schema version and time span of one segment, reading only its time column.
 fn segment_span(path: &Path) -> Result<Span, SessionError> {
     let perr = |source| SessionError::Parquet { path: path.to_path_buf(), source };
-    let file = File::open(path).map_err(SessionError::io(path, "opening the segment"))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
+    let builder = open_footer(path)?;
     let schema = builder.schema().clone();
-    let rows = u64::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
+    let rows = footer_rows(&builder);
     let version = schema_version_of(&schema);
     let mut span = Span { rows, version, first: None, last: None };
     let Some(time_col) = schema.metadata().get(TIME_COLUMN_KEY).cloned() else {

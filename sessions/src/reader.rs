@@ -76,7 +76,7 @@ impl<R: StreamRecord> StreamReader<R> {
             }
             let segment = self.segments.next()?;
             match open_segment(&segment.path) {
-                Ok((schema, _, reader)) => {
+                Ok((schema, reader)) => {
                     let name = segment.path.display().to_string();
                     if let Err(source) = check_schema::<R>(&schema, &name) {
                         return Some(Err(SessionError::Schema { path: segment.path, source }));

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SessionError;
 use crate::paths::{FileKind, QUARANTINE_DIR, list_stream_files, segment_path};
-use crate::segment::{segment_footer, write_segment};
+use crate::segment::{open_footer, write_segment};
 use crate::wal::read_wal;
 
 /// What recovery did with one WAL.
@@ -117,7 +117,7 @@ pub fn recover_stream(stream: &str, dir: &Path) -> Result<RecoveryReport, Sessio
                 std::fs::remove_file(path).map_err(SessionError::io(path, "removing a partial segment"))?;
                 report.removed_partial_segments.push(file_name(path));
             }
-            FileKind::Wal(seq) if segments.contains(&seq) && segment_footer(&segment_path(dir, seq)).is_ok() => {
+            FileKind::Wal(seq) if segments.contains(&seq) && open_footer(&segment_path(dir, seq)).is_ok() => {
                 std::fs::remove_file(path).map_err(SessionError::io(path, "removing a compacted WAL"))?;
                 report.removed_compacted_wals.push(file_name(path));
             }

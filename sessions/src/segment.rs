@@ -35,22 +35,25 @@ pub fn write_segment(path: &Path, schema: &SchemaRef, batches: &[RecordBatch]) -
     Ok(rows)
 }
 
-/// Opens a segment for reading batches, checking its footer.
-pub fn open_segment(path: &Path) -> Result<(SchemaRef, u64, ParquetRecordBatchReader), SessionError> {
-    let perr = |source| SessionError::Parquet { path: path.to_path_buf(), source };
+/// Opens a segment's footer (schema and metadata) without reading its data.
+pub fn open_footer(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, SessionError> {
     let file = File::open(path).map_err(SessionError::io(path, "opening the segment"))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
-    let schema = builder.schema().clone();
-    let rows = u64::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
-    let reader = builder.with_batch_size(8192).build().map_err(perr)?;
-    Ok((schema, rows, reader))
+    ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|source| SessionError::Parquet { path: path.to_path_buf(), source })
 }
 
-/// The schema and row count of a segment, from its footer only.
-pub fn segment_footer(path: &Path) -> Result<(SchemaRef, u64), SessionError> {
-    let perr = |source| SessionError::Parquet { path: path.to_path_buf(), source };
-    let file = File::open(path).map_err(SessionError::io(path, "opening the segment"))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
-    let rows = u64::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
-    Ok((builder.schema().clone(), rows))
+/// The number of rows a segment's footer records.
+pub fn footer_rows(footer: &ParquetRecordBatchReaderBuilder<File>) -> u64 {
+    u64::try_from(footer.metadata().file_metadata().num_rows()).unwrap_or(0)
+}
+
+/// Opens a segment for reading batches, checking its footer.
+pub fn open_segment(path: &Path) -> Result<(SchemaRef, ParquetRecordBatchReader), SessionError> {
+    let footer = open_footer(path)?;
+    let schema = footer.schema().clone();
+    let reader = footer
+        .with_batch_size(8192)
+        .build()
+        .map_err(|source| SessionError::Parquet { path: path.to_path_buf(), source })?;
+    Ok((schema, reader))
 }
