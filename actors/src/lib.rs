@@ -28,6 +28,8 @@ mod recorder;
 mod stage;
 mod supervisor;
 
+pub mod emulators;
+
 pub use edge::{Edge, EdgeStats};
 pub use error::SpineError;
 pub use events::EventSink;

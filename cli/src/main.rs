@@ -22,6 +22,11 @@ enum Command {
     /// Sensor layouts: validate, mesh, readout matrix, exports for fabrication.
     #[command(subcommand)]
     Layout(commands::layout::LayoutCommand),
+    /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
+    Simulate(commands::simulate::Args),
+    /// Run the board or mocap emulator live, in real time.
+    #[command(subcommand)]
+    Sim(commands::sim::SimCommand),
     /// Benchmarks whose figures go into docs/benchmarks.md.
     #[command(subcommand)]
     Bench(commands::bench::BenchCommand),
@@ -40,6 +45,8 @@ fn main() -> std::process::ExitCode {
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Config(cmd) => commands::config::run(cmd),
         Command::Layout(cmd) => commands::layout::run(cmd),
+        Command::Simulate(args) => commands::simulate::run(args),
+        Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };
     match result {

@@ -13,4 +13,4 @@ pub use model::{
     BoardSource, FullQueue, KNOWN_STAGES, MocapSource, RestartPolicyConfig, SessionConfig, SessionSection, Sources,
     StageConfig,
 };
-pub use parse::{load, parse_str};
+pub use parse::{load, load_toml, parse_str, parse_toml};

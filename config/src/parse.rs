@@ -18,6 +18,19 @@ pub fn load(path: &Path) -> Result<SessionConfig, ConfigError> {
 
 /// Parses `text` (read from `file`, used in error messages) without resolving paths.
 pub fn parse_str(text: &str, file: &Path) -> Result<SessionConfig, ConfigError> {
+    parse_toml(text, file)
+}
+
+/// Reads and parses any TOML file of ours (a scenario, a corrections file) into `T`, with
+/// errors that name the file, line, column and key.
+pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|source| ConfigError::Read { file: path.to_path_buf(), source })?;
+    parse_toml(&text, path)
+}
+
+/// Parses `text` (read from `file`) into `T`, with errors that name the line, column and key.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T, ConfigError> {
     let invalid = |span: Option<std::ops::Range<usize>>, key: String, message: String| {
         let (line, column) = span.map_or((1, 1), |s| line_col(text, s.start));
         ConfigError::Invalid { file: file.to_path_buf(), line, column, key, message }

@@ -43,6 +43,9 @@ pub struct BoardParams {
     pub boot_us: f64,
     /// The board's clock.
     pub clock: DeviceClock,
+    /// Whether each round ends with a reading of the parasitic pads (switch off to test a
+    /// board that never reports its parasitic capacitance).
+    pub parasitic_reading: bool,
 }
 
 impl Default for BoardParams {
@@ -56,6 +59,7 @@ impl Default for BoardParams {
             noise_pf: 0.05,
             boot_us: 1_000.0,
             clock: DeviceClock { offset_us: 3_600_000_000.0, drift_ppm: 20.0 },
+            parasitic_reading: true,
         }
     }
 }
@@ -111,6 +115,11 @@ impl BoardEmulator {
         &self.readout
     }
 
+    /// The round in progress and the step that comes next.
+    pub fn position(&self) -> (u32, usize) {
+        (self.round, self.step)
+    }
+
     /// The current host time of the board, ns.
     pub fn now_ns(&self) -> u64 {
         self.now_ns
@@ -157,6 +166,10 @@ impl BoardEmulator {
             self.advance_us(self.params.boot_us);
             let frame = self.frame(FrameKind::Boot, 0, vec![]);
             return Emitted { frame, host_time_ns: self.now_ns, true_pf: vec![] };
+        }
+        if self.step >= self.steps.len() && !self.params.parasitic_reading {
+            self.step = 0;
+            self.round = self.round.wrapping_add(1);
         }
         let (kind, step, truths): (FrameKind, u16, Vec<f64>) = if self.step < self.steps.len() {
             let rows = self.steps[self.step].clone();

@@ -4,3 +4,6 @@ pub mod bench;
 pub mod config;
 pub mod inspect;
 pub mod layout;
+pub mod sim;
+pub mod sim_args;
+pub mod simulate;

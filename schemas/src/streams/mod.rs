@@ -7,7 +7,9 @@ mod labels;
 mod meshes;
 mod mocap;
 mod predictions;
+mod raw;
 mod synced;
+mod truth;
 
 pub use board::BoardReading;
 pub use cells::CellFrame;
@@ -16,7 +18,9 @@ pub use labels::{LabelAssignment, LabelStatus};
 pub use meshes::ReconstructedMesh;
 pub use mocap::{MocapFrame, MocapMarker};
 pub use predictions::ModelPrediction;
+pub use raw::{RawDatagram, RawSerialChunk};
 pub use synced::{SyncQuality, SyncedFrame, SyncedMarker};
+pub use truth::{TruthClock, TruthFault, TruthMocapFrame, TruthRound, TruthTrack};
 
 #[cfg(test)]
 pub(crate) mod roundtrip {

@@ -1,0 +1,86 @@
+//! `raw_serial` and `raw_natnet`: bytes exactly as they reached the host, so that a replay
+//! can decode them again with the same codecs.
+
+use arrow::datatypes::{DataType, FieldRef};
+use serde::{Deserialize, Serialize};
+
+use crate::{HostTimeNs, StreamRecord, field};
+
+/// A chunk of bytes read from the board's serial port.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RawSerialChunk {
+    /// When the chunk was read.
+    pub host_time_ns: HostTimeNs,
+    /// Chunk number since the recording began.
+    pub seq: u64,
+    /// The bytes.
+    pub bytes: Vec<u8>,
+}
+
+impl StreamRecord for RawSerialChunk {
+    const STREAM: &'static str = "raw_serial";
+    const VERSION: u32 = 1;
+
+    fn fields() -> Vec<FieldRef> {
+        vec![
+            field("host_time_ns", DataType::UInt64, false, "ns"),
+            field("seq", DataType::UInt64, false, ""),
+            field("bytes", DataType::Binary, false, ""),
+        ]
+    }
+
+    fn host_time_ns(&self) -> u64 {
+        self.host_time_ns.0
+    }
+}
+
+/// One UDP datagram received from the mocap server.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RawDatagram {
+    /// When it was received.
+    pub host_time_ns: HostTimeNs,
+    /// Datagram number since the recording began.
+    pub seq: u64,
+    /// The sender, `ip:port`.
+    pub source: String,
+    /// The datagram.
+    pub bytes: Vec<u8>,
+}
+
+impl StreamRecord for RawDatagram {
+    const STREAM: &'static str = "raw_natnet";
+    const VERSION: u32 = 1;
+
+    fn fields() -> Vec<FieldRef> {
+        vec![
+            field("host_time_ns", DataType::UInt64, false, "ns"),
+            field("seq", DataType::UInt64, false, ""),
+            field("source", DataType::Utf8, false, ""),
+            field("bytes", DataType::Binary, false, ""),
+        ]
+    }
+
+    fn host_time_ns(&self) -> u64 {
+        self.host_time_ns.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::streams::roundtrip::assert_roundtrip;
+
+    #[test]
+    fn roundtrip() {
+        assert_roundtrip(vec![
+            RawSerialChunk { host_time_ns: HostTimeNs(5), seq: 0, bytes: vec![0, 1, 255] },
+            RawSerialChunk { host_time_ns: HostTimeNs(6), seq: 1, bytes: vec![] },
+        ]);
+        assert_roundtrip(vec![RawDatagram {
+            host_time_ns: HostTimeNs(7),
+            seq: 0,
+            source: "127.0.0.1:1511".into(),
+            bytes: vec![7, 0, 4, 0],
+        }]);
+    }
+}

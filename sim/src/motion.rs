@@ -1,0 +1,78 @@
+//! Smooth, aperiodic, seeded motion signals: the joint angles and inflation levels that drive
+//! the deformation scenarios.
+
+use rand::Rng;
+
+/// A smooth random signal: keyframes at random intervals with values drawn uniformly from a
+/// range, joined by smoothstep easing (zero velocity at each keyframe, like a limb that
+/// moves, slows and turns back). Values stay inside the range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothSignal {
+    keys: Vec<(f64, f64)>,
+}
+
+impl SmoothSignal {
+    /// A signal covering `[0, duration_s]`, keyframes every `mean_interval_s` on average
+    /// (uniform in 0.5–1.5× of it), values uniform in `[lo, hi]`, starting at `start`.
+    pub fn new<R: Rng + ?Sized>(
+        rng: &mut R,
+        duration_s: f64,
+        mean_interval_s: f64,
+        lo: f64,
+        hi: f64,
+        start: f64,
+    ) -> Self {
+        let interval = mean_interval_s.max(1e-3);
+        let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        let mut keys = vec![(0.0, start.clamp(lo, hi))];
+        let mut t = 0.0;
+        while t <= duration_s {
+            t += interval * rng.random_range(0.5..1.5);
+            let v = if hi > lo { rng.random_range(lo..=hi) } else { lo };
+            keys.push((t, v));
+        }
+        SmoothSignal { keys }
+    }
+
+    /// A signal that is `value` at all times.
+    pub fn constant(value: f64) -> Self {
+        SmoothSignal { keys: vec![(0.0, value)] }
+    }
+
+    /// The signal at time `t_s` (held at its last keyframe past the end).
+    pub fn value(&self, t_s: f64) -> f64 {
+        let i = self.keys.partition_point(|k| k.0 <= t_s);
+        match (i.checked_sub(1).map(|j| self.keys[j]), self.keys.get(i)) {
+            (Some((t0, v0)), Some(&(t1, v1))) => {
+                let u = ((t_s - t0) / (t1 - t0)).clamp(0.0, 1.0);
+                v0 + (v1 - v0) * u * u * (3.0 - 2.0 * u)
+            }
+            (Some((_, v)), None) => v,
+            (None, Some(&(_, v))) => v,
+            (None, None) => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn stays_in_range_is_continuous_and_reproducible() {
+        let make = || SmoothSignal::new(&mut ChaCha8Rng::seed_from_u64(5), 60.0, 2.0, 0.2, 0.8, 0.5);
+        let s = make();
+        assert_eq!(s, make());
+        let mut prev = s.value(0.0);
+        assert!((prev - 0.5).abs() < 1e-12);
+        for k in 1..60_000 {
+            let v = s.value(k as f64 * 1e-3);
+            assert!((0.2..=0.8).contains(&v));
+            // Largest slope of smoothstep is 1.5·Δv/Δt ≤ 1.5·0.6/1.0 per s.
+            assert!((v - prev).abs() <= 1e-3 * 0.9 + 1e-12, "jump at {k}");
+            prev = v;
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! The scenario file format (`config/scenarios/*.toml`): what deforms, how far, how the limb
+//! moves, how the sensor was put on, and how the mocap system and sensor behave.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Short name (`elbow`).
+    pub name: String,
+    /// One line for humans.
+    #[serde(default)]
+    pub description: String,
+    /// The sensor layout: a path relative to the scenario file.
+    pub layout: String,
+    /// Default length of a take, s.
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// What deforms the sensor.
+    pub deformation: DeformationSpec,
+    /// The timing and range of the driving motion.
+    #[serde(default)]
+    pub motion: MotionSpec,
+    /// The limb (or table) the sensor is on, and its rigid motion in the room.
+    #[serde(default)]
+    pub limb: LimbSpec,
+    /// How the sensor was put on for this session.
+    #[serde(default)]
+    pub placement: PlacementSpec,
+    /// The sensor's physics.
+    #[serde(default)]
+    pub sensor: SensorSpec,
+    /// The optical mocap system.
+    #[serde(default)]
+    pub mocap: MocapSpec,
+}
+
+fn default_duration() -> f64 {
+    90.0
+}
+
+/// What deforms the sensor. Angles in degrees, lengths in mm; every "range" is the full
+/// range of motion, scaled by [`MotionSpec::range`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DeformationSpec {
+    /// A balloon inflated and deflated under a cylindrical sensor.
+    Inflate {
+        /// Largest diameter at the sensor's middle, mm.
+        max_diameter_mm: f64,
+        /// Length of the bulge profile along the axis (longer: a more uniform tube), mm.
+        profile_mm: f64,
+    },
+    /// A joint bending under a cylindrical sensor (elbow, wrist).
+    Bend {
+        /// Flexion range (bending toward the limb's +x side), degrees.
+        flexion_deg: [f64; 2],
+        /// Deviation range (bending toward +y; the wrist's radial/ulnar), degrees.
+        #[serde(default)]
+        deviation_deg: [f64; 2],
+        /// Length of the bending region along the axis, mm.
+        region_mm: f64,
+        /// Axial position of the joint relative to the sensor's middle, mm.
+        #[serde(default)]
+        center_mm: f64,
+        /// Height of the skin fold on the inside of the bend at full flexion, mm.
+        #[serde(default)]
+        fold_mm: f64,
+        /// Largest relative radius change of the distal part (fingers splaying), e.g. 0.05.
+        #[serde(default)]
+        swell: f64,
+    },
+    /// A forearm twisting (pronation/supination) under a cylindrical sensor.
+    Twist {
+        /// Largest rotation of the sensor's far end against its near end, degrees (±).
+        max_deg: f64,
+    },
+    /// A muscle bulging under a sensor wrapped around the upper arm.
+    Bulge {
+        /// Largest bulge height, mm.
+        max_mm: f64,
+        /// Angular half-width of the bulge around the arm, degrees.
+        width_deg: f64,
+        /// Length of the bulge along the arm, mm.
+        length_mm: f64,
+    },
+    /// A finger pressing local dents into a flat sensor on foam.
+    Poke {
+        /// Deepest dent, mm.
+        max_depth_mm: f64,
+        /// Radius (σ of a Gaussian) of a dent, mm.
+        radius_mm: f64,
+    },
+    /// Clips on strings pulling selected edges of a flat sensor.
+    Strings {
+        /// How many clips, spread evenly along the outline.
+        clips: usize,
+        /// Largest pull of a clip, mm.
+        max_pull_mm: f64,
+        /// How far a clip's pull reaches into the sheet (σ of a Gaussian), mm.
+        reach_mm: f64,
+    },
+}
+
+/// Timing and range of the driving motion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionSpec {
+    /// Mean time between the motion's turning points, s.
+    pub mean_interval_s: f64,
+    /// The part of the full range of motion used, as fractions `[lo, hi]` of it.
+    pub range: [f64; 2],
+}
+
+impl Default for MotionSpec {
+    fn default() -> Self {
+        MotionSpec { mean_interval_s: 2.0, range: [0.0, 1.0] }
+    }
+}
+
+/// The limb or table the sensor is on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimbSpec {
+    /// Radius of the limb a flat sensor is wrapped around, mm; `None`: a cylindrical sensor
+    /// fits its limb, a flat one lies on a table.
+    pub radius_mm: Option<f64>,
+    /// Where the limb frame's origin sits in the room, mm (room z is up).
+    pub center_mm: [f64; 3],
+    /// Largest translation of the limb about its center, mm per axis.
+    pub sway_mm: f64,
+    /// Largest rotation of the limb about its own axis, degrees (±).
+    pub roll_deg: f64,
+    /// Largest rotation of the limb's axis (yaw and pitch), degrees (±).
+    pub swing_deg: f64,
+    /// Mean time between the rigid motion's turning points, s.
+    pub mean_interval_s: f64,
+}
+
+impl Default for LimbSpec {
+    fn default() -> Self {
+        LimbSpec {
+            radius_mm: None,
+            center_mm: [0.0, 0.0, 1000.0],
+            sway_mm: 50.0,
+            roll_deg: 45.0,
+            swing_deg: 15.0,
+            mean_interval_s: 3.0,
+        }
+    }
+}
+
+/// How the sensor was put on: a session-to-session offset.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlacementSpec {
+    /// Rotation about the limb axis (or the table normal), degrees.
+    pub rotate_deg: f64,
+    /// Shift along the limb axis (or the table's x, y), mm.
+    pub shift_mm: [f64; 2],
+}
+
+/// The sensor's physics. Sources are in `docs/simulator.md`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSpec {
+    /// Relative permittivity of the silicone dielectric.
+    pub epsilon_r: f64,
+    /// Dielectric thickness between the electrode layers at rest, mm.
+    pub dielectric_mm: f64,
+    /// Electrode-resistance bias: the relative capacitance lost by a cell at the far end of
+    /// both its strips at rest (grows with stretch). 0 turns it off.
+    pub resistance_bias: f64,
+    /// Body-contact spikes per minute (0: none).
+    pub spikes_per_min: f64,
+    /// Size of a spike on the touched cells, pF.
+    pub spike_pf: f64,
+    /// Mean duration of a spike, ms.
+    pub spike_ms: f64,
+}
+
+impl Default for SensorSpec {
+    fn default() -> Self {
+        SensorSpec {
+            epsilon_r: 2.8,
+            dielectric_mm: 0.2,
+            resistance_bias: 0.0,
+            spikes_per_min: 0.0,
+            spike_pf: 20.0,
+            spike_ms: 150.0,
+        }
+    }
+}
+
+/// The optical mocap system.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MocapSpec {
+    /// Frame rate, Hz (OptiTrack: 120 or 240).
+    pub rate_hz: f64,
+    /// Position noise per axis (σ), mm.
+    pub noise_mm: f64,
+    /// Cameras needed to reconstruct a marker.
+    pub min_cameras: usize,
+    /// Largest angle between a marker's surface normal and a camera's direction at which
+    /// the camera still sees it, degrees.
+    pub max_view_deg: f64,
+    /// Random dropouts per marker per minute (occlusions the geometry does not model).
+    pub dropouts_per_min: f64,
+    /// Mean length of a random dropout, s.
+    pub dropout_s: f64,
+    /// Ghost or reflection markers per second.
+    pub ghosts_per_s: f64,
+    /// Mean life of a ghost, s.
+    pub ghost_s: f64,
+    /// Track-id swaps between two close markers per minute.
+    pub swaps_per_min: f64,
+    /// The mocap system's clock against the host.
+    pub clock_offset_s: f64,
+    /// The mocap system's clock drift, ppm.
+    pub clock_drift_ppm: f64,
+    /// Network delay from exposure to the host, ms (mean).
+    pub latency_ms: f64,
+}
+
+impl Default for MocapSpec {
+    fn default() -> Self {
+        MocapSpec {
+            rate_hz: 240.0,
+            noise_mm: 0.2,
+            min_cameras: 2,
+            max_view_deg: 80.0,
+            dropouts_per_min: 4.0,
+            dropout_s: 0.15,
+            ghosts_per_s: 0.2,
+            ghost_s: 0.3,
+            swaps_per_min: 0.2,
+            clock_offset_s: 125.0,
+            clock_drift_ppm: -15.0,
+            latency_ms: 4.0,
+        }
+    }
+}

@@ -1,0 +1,125 @@
+//! The sensor's electrical truth: each cell's capacitance from its triangles' areas
+//! (paper eq. 7) and a plate-capacitor rest value, plus the effects the paper's model leaves
+//! out: electrode-resistance bias and body-contact spikes.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Exp};
+use stretchcap_sensor::Layout;
+use stretchcap_sensor::physics::plate_capacitance_pf;
+
+use crate::scenario::spec::SensorSpec;
+
+/// A touch of the body through the nylon sock: extra capacitance on a few cells for a moment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spike {
+    /// Start, s into the take.
+    pub start_s: f64,
+    /// End, s.
+    pub end_s: f64,
+    /// The cells touched.
+    pub cells: Vec<usize>,
+    /// Extra capacitance on each, pF.
+    pub pf: f64,
+}
+
+/// Capacitance truth for one layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorPhysics {
+    rest_pf: Vec<f64>,
+    far: Vec<f64>,
+    bias: f64,
+    spikes: Vec<Spike>,
+}
+
+impl SensorPhysics {
+    /// The physics of `layout` with `spec`, spikes drawn from `seed` over `duration_s`.
+    pub fn new(layout: &Layout, spec: &SensorSpec, duration_s: f64, seed: u64) -> SensorPhysics {
+        let rest_pf =
+            layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, spec.epsilon_r, spec.dielectric_mm)).collect();
+        SensorPhysics {
+            rest_pf,
+            far: far_from_pads(layout),
+            bias: spec.resistance_bias,
+            spikes: spikes(layout, spec, duration_s, seed),
+        }
+    }
+
+    /// Each cell's rest capacitance, pF: a plate capacitor of the cell's area (paper eq. 1).
+    pub fn rest_pf(&self) -> &[f64] {
+        &self.rest_pf
+    }
+
+    /// The spikes of the take.
+    pub fn spikes(&self) -> &[Spike] {
+        &self.spikes
+    }
+
+    /// The model's truth: `C = C0 · ratio` for each cell's eq.-7 capacitance ratio.
+    pub fn model_pf(&self, ratios: &[f64]) -> Vec<f64> {
+        self.rest_pf.iter().zip(ratios).map(|(c0, r)| c0 * r).collect()
+    }
+
+    /// What the electrodes really present to the board at `t_s`: the model's truth less the
+    /// electrode-resistance bias, plus any body-contact spike.
+    pub fn seen_pf(&self, ratios: &[f64], t_s: f64) -> Vec<f64> {
+        let mut c: Vec<f64> = self
+            .rest_pf
+            .iter()
+            .zip(ratios)
+            .zip(&self.far)
+            .map(|((c0, r), far)| c0 * r * (1.0 - self.bias * far * r.max(0.0).sqrt()).max(0.0))
+            .collect();
+        for s in self.spikes.iter().filter(|s| s.start_s <= t_s && t_s < s.end_s) {
+            for &cell in &s.cells {
+                c[cell] += s.pf;
+            }
+        }
+        c
+    }
+}
+
+/// Each cell's distance along its two strips from their pads, as a fraction of the largest:
+/// a far cell is fed through more electrode resistance. Strips without a pad count half.
+fn far_from_pads(layout: &Layout) -> Vec<f64> {
+    let along = |pad: Option<[f64; 2]>, p: [f64; 2]| pad.map(|q| (q[0] - p[0]).hypot(q[1] - p[1]));
+    let raw: Vec<(Option<f64>, Option<f64>)> = layout
+        .cells
+        .iter()
+        .map(|c| (along(layout.top[c.top].pad, c.centroid), along(layout.bottom[c.bottom].pad, c.centroid)))
+        .collect();
+    let max = raw.iter().flat_map(|(a, b)| [*a, *b]).flatten().fold(0.0, f64::max);
+    raw.iter()
+        .map(|(a, b)| {
+            let f = |d: Option<f64>| if max > 0.0 { d.map_or(0.5, |d| d / max) } else { 0.5 };
+            0.5 * (f(*a) + f(*b))
+        })
+        .collect()
+}
+
+fn spikes(layout: &Layout, spec: &SensorSpec, duration_s: f64, seed: u64) -> Vec<Spike> {
+    let rate = spec.spikes_per_min / 60.0;
+    let (Ok(gap), Ok(length)) = (Exp::new(rate), Exp::new(1e3 / spec.spike_ms.max(1.0))) else {
+        return vec![];
+    };
+    if rate.is_nan() || rate <= 0.0 || layout.cells.is_empty() {
+        return vec![];
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(3);
+    let mut out = Vec::new();
+    let mut t: f64 = gap.sample(&mut rng);
+    while t < duration_s {
+        let at = layout.cells[rng.random_range(0..layout.cells.len())].centroid;
+        let cells = (0..layout.cells.len())
+            .filter(|&c| {
+                let p = layout.cells[c].centroid;
+                (p[0] - at[0]).hypot(p[1] - at[1]) < 25.0
+            })
+            .collect();
+        let end = t + length.sample(&mut rng);
+        out.push(Spike { start_s: t, end_s: end, cells, pf: spec.spike_pf * rng.random_range(0.5..1.5) });
+        t = end + gap.sample(&mut rng);
+    }
+    out
+}
