@@ -16,6 +16,7 @@
 mod board;
 mod device_clock;
 mod faults;
+pub mod figure;
 pub mod geom;
 pub mod mocap;
 pub mod motion;

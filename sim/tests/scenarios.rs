@@ -27,7 +27,7 @@ fn every_scenario_stays_within_the_sensors_safe_stretch_and_never_inverts() {
         assert_eq!(inverted, 0, "{name}: inverted triangles");
         assert!(max <= 2.0, "{name}: stretch {max} beyond the paper's 2x limit");
         assert!(max > 1.05, "{name}: the scenario barely stretches the sensor ({max})");
-        assert!(min > 0.05, "{name}: a triangle collapses ({min})");
+        assert!(min > 0.4, "{name}: the skin shortens to {min} somewhere; folds should take it up");
     }
 }
 
@@ -64,4 +64,42 @@ fn elbow_and_wrist_break_tracks_about_as_often_as_the_papers_optitrack() {
         assert!((5.0..=15.0).contains(&per_min), "{name}: {per_min} track ids per marker per minute");
         assert!(visible > 0.5, "{name}: only {visible} of marker-frames visible");
     }
+}
+
+/// Markers inside the elbow, near the joint, disappear when the arm is fully bent: the
+/// forearm hides them from the cameras (the paper's heavy occlusion in the folded elbow).
+#[test]
+fn the_folded_elbow_hides_its_inside_markers() {
+    let (s, _) = common::scenario("elbow", 3, 90.0);
+    let mut spec = s.spec.mocap.clone();
+    spec.dropouts_per_min = 0.0;
+    spec.ghosts_per_s = 0.0;
+    let seated = s.seated();
+    let inside: Vec<usize> = (0..s.marker_vertices.len())
+        .filter(|&i| {
+            let p = seated[s.marker_vertices[i] as usize];
+            p[0] > 0.5 * p[0].hypot(p[1]) && p[2].abs() < 35.0
+        })
+        .collect();
+    assert!(!inside.is_empty(), "the prototype has markers inside the elbow");
+    let mut mocap = stretchcap_sim::MocapEmulator::new(&spec, &s.mesh, &s.marker_vertices, 0, 3);
+    let (mut bent, mut bent_seen, mut straight, mut straight_seen) = (0usize, 0usize, 0usize, 0usize);
+    for _ in 0..(90.0 * spec.rate_hz) as usize {
+        let t = mocap.next_exposure_ns() as f64 * 1e-9;
+        let pose = s.pose(t);
+        let flexion = pose.drive[0];
+        let sample = mocap.step(&pose);
+        let seen = sample.observed.iter().filter(|o| o.marker.is_some_and(|m| inside.contains(&m))).count();
+        if flexion > 120.0 {
+            bent += inside.len();
+            bent_seen += seen;
+        } else if flexion < 30.0 {
+            straight += inside.len();
+            straight_seen += seen;
+        }
+    }
+    let (b, st) = (bent_seen as f64 / bent.max(1) as f64, straight_seen as f64 / straight.max(1) as f64);
+    eprintln!("inside-elbow markers seen: {:.1} % bent beyond 120°, {:.1} % below 30°", 100.0 * b, 100.0 * st);
+    assert!(bent > 0 && straight > 0);
+    assert!(b < 0.5 * st, "bent {b} vs straight {st}");
 }

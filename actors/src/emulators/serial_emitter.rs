@@ -31,12 +31,13 @@ pub fn serial_event(e: &WorldEvent) -> bool {
 }
 
 /// Writes the world's serial events to the port `open` returns, reopening it after each
-/// simulated outage, paced by `pacer`; ends when the take does.
+/// simulated outage, paced by `pacer`; ends when the take does, and hands back the port
+/// still open: closing a pty's master discards what the reader has not read yet.
 pub async fn emit_serial<W, F>(
     mut events: mpsc::Receiver<WorldEvent>,
     mut open: F,
     pacer: Pacer,
-) -> std::io::Result<SerialEmitterStats>
+) -> std::io::Result<(SerialEmitterStats, Option<W>)>
 where
     W: AsyncWrite + Unpin,
     F: FnMut() -> std::io::Result<W>,
@@ -63,5 +64,5 @@ where
             _ => {}
         }
     }
-    Ok(stats)
+    Ok((stats, port))
 }

@@ -38,6 +38,17 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Simulated seconds per wall second for each scenario, bare and recorded to a session.
+    Sim {
+        /// Scenarios (default: every shipped one).
+        scenarios: Vec<String>,
+        /// Simulated seconds per scenario.
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 /// Runs a `bench` subcommand.
@@ -45,6 +56,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Store { rows, markers, dir } => store(rows, markers, dir),
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => sensor(&layouts, sigma_pf, rounds, seed),
+        BenchCommand::Sim { scenarios, seconds, seed } => crate::commands::bench_sim::run(&scenarios, seconds, seed),
     }
 }
 

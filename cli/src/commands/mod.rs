@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_sim;
 pub mod config;
 pub mod inspect;
 pub mod layout;

@@ -19,6 +19,22 @@ pub enum SimCommand {
     Board(BoardArgs),
     /// The mocap system as a NatNet server on UDP.
     Mocap(MocapArgs),
+    /// Draw a scenario (the mesh at its most deformed instant, every cell's stretch over
+    /// the take) as SVG.
+    Figure(FigureArgs),
+}
+
+/// Arguments of `sim figure`.
+#[derive(clap::Args, Debug)]
+pub struct FigureArgs {
+    #[command(flatten)]
+    world: WorldArgs,
+    /// The SVG file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Sampling step, s.
+    #[arg(long, default_value_t = 0.1)]
+    step: f64,
 }
 
 /// Arguments of `sim board`.
@@ -65,11 +81,19 @@ pub struct MocapArgs {
 
 /// Runs `sim board` or `sim mocap`.
 pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
+    if let SimCommand::Figure(a) = cmd {
+        let built = a.world.build()?;
+        let svg = stretchcap_sim::figure::scenario_figure(&built.scenario, a.step.max(1e-3));
+        std::fs::write(&a.out, svg).with_context(|| format!("writing {}", a.out.display()))?;
+        println!("{}", a.out.display());
+        return Ok(());
+    }
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     rt.block_on(async move {
         match cmd {
             SimCommand::Board(a) => board(a).await,
             SimCommand::Mocap(a) => mocap(a).await,
+            SimCommand::Figure(_) => Ok(()),
         }
     })
 }
@@ -114,7 +138,11 @@ async fn board(args: BoardArgs) -> anyhow::Result<()> {
             .await?
         }
     };
+    let (stats, port) = stats;
     eprintln!("board emulator done: {}", serde_json::to_string(&stats)?);
+    // Give the reader a moment to drain before the port (a pty) goes away.
+    tokio::time::sleep(std::time::Duration::from_secs(2)).await;
+    drop(port);
     Ok(())
 }
 

@@ -20,6 +20,9 @@ pub struct Args {
     /// The session directory to create.
     #[arg(long)]
     out: PathBuf,
+    /// Replace `--out` if it holds an earlier simulated session (never a recorded one).
+    #[arg(long)]
+    overwrite: bool,
     /// Do not write the take as `mocap.c3d` in the session.
     #[arg(long)]
     no_c3d: bool,
@@ -31,6 +34,13 @@ pub struct Args {
 /// Runs `simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let built = args.world.build()?;
+    if args.overwrite && args.out.join("manifest.json").is_file() {
+        let manifest = stretchcap_sessions::Manifest::read(&args.out).context("reading the session to overwrite")?;
+        if manifest.config["kind"] != "simulation" {
+            bail!("{} holds a recorded session; --overwrite replaces only simulated ones", args.out.display());
+        }
+        std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
+    }
     let policy = FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000 };
     let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: built.params.start_ns };
     let session = Session::create(&args.out, built.config_json(), anchors, policy)

@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use rand::Rng;
 
-use crate::geom::{Capsule, V3, add, dot, normalize, scale};
+use crate::geom::{Capsule, V3, add, dot, normalize, scale, sub};
 use crate::motion::SmoothSignal;
 use crate::scenario::mount::Seat;
 use crate::scenario::spec::{DeformationSpec, MotionSpec};
@@ -69,6 +69,8 @@ pub enum Deformation {
         region: f64,
         /// Joint position, mm.
         center: f64,
+        /// Hinge offset toward the inside of the bend, mm.
+        hinge: f64,
         /// Fold height at the largest bend, mm.
         fold: f64,
         /// The largest bend angle the spec allows, rad (scales the fold).
@@ -131,7 +133,7 @@ impl Deformation {
                 factor: signal(rng, [1.0, (max_diameter_mm / (2.0 * radius)).max(1.0)], 1.0),
                 profile: profile_mm,
             },
-            DeformationSpec::Bend { flexion_deg, deviation_deg, region_mm, center_mm, fold_mm, swell } => {
+            DeformationSpec::Bend { flexion_deg, deviation_deg, region_mm, center_mm, hinge_mm, fold_mm, swell } => {
                 let max_angle = flexion_deg[0]
                     .abs()
                     .max(flexion_deg[1].abs())
@@ -144,6 +146,7 @@ impl Deformation {
                     swell: SmoothSignal::new(rng, duration_s, every * 1.5, 0.0, swell, 0.0),
                     region: region_mm,
                     center: center_mm,
+                    hinge: hinge_mm,
                     fold: fold_mm,
                     max_angle,
                 }
@@ -223,8 +226,8 @@ impl Deformation {
                 let k = factor.value(t);
                 seats.iter().map(|s| inflate(*s, k, *profile)).collect()
             }
-            Deformation::Bend { flexion, deviation, swell, region, center, fold, max_angle } => {
-                let b = Bend::new(flexion.value(t), deviation.value(t), *region, *center);
+            Deformation::Bend { flexion, deviation, swell, region, center, hinge, fold, max_angle } => {
+                let b = Bend::new(flexion.value(t), deviation.value(t), *region, *center, *hinge);
                 let fold_h = if *max_angle > 0.0 { fold * b.angle / max_angle } else { 0.0 };
                 let sw = swell.value(t);
                 seats.iter().map(|s| b.apply(*s, fold_h, sw)).collect()
@@ -286,18 +289,28 @@ impl Deformation {
     pub fn occluders(&self, extent: &Extent, t: f64) -> Vec<Capsule> {
         let reach = 250.0;
         match (self, extent.radius) {
-            (Deformation::Bend { flexion, deviation, region, center, .. }, Some(r)) => {
-                let b = Bend::new(flexion.value(t), deviation.value(t), *region, *center);
+            (Deformation::Bend { flexion, deviation, region, center, hinge, fold, .. }, Some(r)) => {
+                let b = Bend::new(flexion.value(t), deviation.value(t), *region, *center, *hinge);
+                let mut caps = Vec::new();
+                // Beyond 90° the soft tissue of the two segments closes over the crease and
+                // buries the skin there (assumption; its size grows with the fold and angle).
+                let closing = ((b.angle.to_degrees() - 90.0) / 50.0).clamp(0.0, 1.0);
+                if *fold > 0.0 && closing > 0.0 {
+                    let alpha = 0.5 * b.angle;
+                    let crease = add(b.axis(0.5 * b.region), scale(b.section_normal(alpha), r));
+                    let half = scale(b.v, 0.8 * r);
+                    caps.push(Capsule { a: add(crease, half), b: sub(crease, half), radius: 4.0 * fold * closing });
+                }
                 let r = r - 1.0;
-                let mut caps = vec![Capsule { a: [0.0, 0.0, extent.z_min - reach], b: [0.0, 0.0, b.z0], radius: r }];
+                caps.push(Capsule { a: [0.0, 0.0, extent.z_min - reach], b: [0.0, 0.0, b.z0], radius: r });
                 let pieces = 6;
-                let mut prev = b.centerline(0.0);
+                let mut prev = b.axis(0.0);
                 for k in 1..=pieces {
-                    let next = b.centerline(b.region * k as f64 / pieces as f64);
+                    let next = b.axis(b.region * k as f64 / pieces as f64);
                     caps.push(Capsule { a: prev, b: next, radius: r });
                     prev = next;
                 }
-                let far = b.centerline(b.region + (extent.z_max - b.z0 - b.region).max(0.0) + reach);
+                let far = b.axis(b.region + (extent.z_max - b.z0 - b.region).max(0.0) + reach);
                 caps.push(Capsule { a: prev, b: far, radius: r });
                 caps
             }
@@ -356,7 +369,8 @@ fn bulge(seat: Seat, h: f64, width: f64, length: f64, max: f64) -> Placed {
     Placed { position: [rho * c, rho * s, z * shorten], normal: [c, s, 0.0] }
 }
 
-/// A bend of the limb axis into a circular arc over `[z0, z0 + region]`, toward `u`.
+/// A bend of the limb into a circular arc over `[z0, z0 + region]`, toward `u`, about a
+/// hinge line `hinge` mm from the axis toward the inside of the bend.
 struct Bend {
     angle: f64,
     u: V3,
@@ -364,26 +378,36 @@ struct Bend {
     z0: f64,
     region: f64,
     kappa: f64,
+    hinge: f64,
 }
 
 impl Bend {
-    fn new(flexion_deg: f64, deviation_deg: f64, region: f64, center: f64) -> Bend {
+    fn new(flexion_deg: f64, deviation_deg: f64, region: f64, center: f64, hinge: f64) -> Bend {
         let b = [flexion_deg.to_radians(), deviation_deg.to_radians(), 0.0];
         let angle = b[0].hypot(b[1]);
         let u = if angle > 1e-12 { scale(b, 1.0 / angle) } else { [1.0, 0.0, 0.0] };
         let region = region.max(1e-6);
-        Bend { angle, u, v: [-u[1], u[0], 0.0], z0: center - 0.5 * region, region, kappa: angle / region }
+        Bend { angle, u, v: [-u[1], u[0], 0.0], z0: center - 0.5 * region, region, kappa: angle / region, hinge }
     }
 
-    /// The bent axis at arc length `sigma` from the region's start (continuing straight
-    /// past its end).
+    /// The bent limb axis at arc length `sigma` along the hinge line.
+    fn axis(&self, sigma: f64) -> V3 {
+        let alpha = self.kappa * sigma.clamp(0.0, self.region);
+        add(self.centerline(sigma), scale(self.section_normal(alpha), -self.hinge))
+    }
+
+    /// The bent hinge line at arc length `sigma` from the region's start (continuing
+    /// straight past its end).
     fn centerline(&self, sigma: f64) -> V3 {
         let inside = sigma.clamp(0.0, self.region);
         let alpha = self.kappa * inside;
         let base = if self.kappa > 1e-12 {
-            add(scale(self.u, (1.0 - alpha.cos()) / self.kappa), [0.0, 0.0, self.z0 + alpha.sin() / self.kappa])
+            add(
+                scale(self.u, self.hinge + (1.0 - alpha.cos()) / self.kappa),
+                [0.0, 0.0, self.z0 + alpha.sin() / self.kappa],
+            )
         } else {
-            [0.0, 0.0, self.z0 + inside]
+            add(scale(self.u, self.hinge), [0.0, 0.0, self.z0 + inside])
         };
         add(base, scale(self.tangent(alpha), sigma - inside))
     }
@@ -410,7 +434,7 @@ impl Bend {
         let alpha = self.kappa * sigma;
         let nrm = self.section_normal(alpha);
         let on_axis = self.centerline(s);
-        let mut p = add(add(on_axis, scale(nrm, d)), scale(self.v, w));
+        let mut p = add(add(on_axis, scale(nrm, d - self.hinge)), scale(self.v, w));
         let normal = add(scale(nrm, d / rho), scale(self.v, w / rho));
         // The skin folds outward on the inside of the bend, most at the joint's middle.
         if fold > 0.0 && d > 0.0 && (0.0..=self.region).contains(&s) {

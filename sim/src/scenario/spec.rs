@@ -64,6 +64,10 @@ pub enum DeformationSpec {
         /// Axial position of the joint relative to the sensor's middle, mm.
         #[serde(default)]
         center_mm: f64,
+        /// How far toward the inside of the bend the hinge line lies from the limb axis, mm:
+        /// the skin outside stretches by `1 + κ(r + h)`, inside it shortens by `1 − κ(r − h)`.
+        #[serde(default)]
+        hinge_mm: f64,
         /// Height of the skin fold on the inside of the bend at full flexion, mm.
         #[serde(default)]
         fold_mm: f64,
