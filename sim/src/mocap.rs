@@ -25,6 +25,10 @@ use crate::scenario::spec::MocapSpec;
 /// frequency in SERVERINFO; 10 MHz is Windows' usual value).
 pub const CLOCK_FREQUENCY_HZ: u64 = 10_000_000;
 
+/// Time from the cameras' mid-exposure to the server's transmit of the frame, ns (camera
+/// readout 1.5 ms, then reconstruction).
+pub const PROCESSING_NS: u64 = 3_000_000;
+
 /// NatNet marker params: the marker is unlabeled (not part of a model).
 pub const PARAM_UNLABELED: i16 = 0x10;
 
@@ -269,7 +273,7 @@ impl MocapEmulator {
         let sample = MocapSample {
             frame_number: self.frame,
             exposure_ns,
-            arrival_ns: exposure_ns + latency.max(0.0) as u64,
+            arrival_ns: exposure_ns + PROCESSING_NS + latency.max(0.0) as u64,
             frame: self.frame_of_data(exposure_ns, &observed),
             observed,
         };
@@ -348,7 +352,7 @@ impl MocapEmulator {
             timestamp_s: device_us * 1e-6,
             mid_exposure_ticks: ticks(exposure_ns),
             data_received_ticks: ticks(exposure_ns + 1_500_000),
-            transmit_ticks: ticks(exposure_ns + 3_000_000),
+            transmit_ticks: ticks(exposure_ns + PROCESSING_NS),
             ..FrameOfData::default()
         }
     }

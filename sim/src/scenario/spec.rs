@@ -224,7 +224,8 @@ pub struct MocapSpec {
     pub clock_offset_s: f64,
     /// The mocap system's clock drift, ppm.
     pub clock_drift_ppm: f64,
-    /// Network delay from exposure to the host, ms (mean).
+    /// Network delay from the server's transmit to the host, ms (mean; the server transmits
+    /// [`crate::mocap::PROCESSING_NS`] after the mid-exposure).
     pub latency_ms: f64,
 }
 
@@ -242,7 +243,7 @@ impl Default for MocapSpec {
             swaps_per_min: 0.2,
             clock_offset_s: 125.0,
             clock_drift_ppm: -15.0,
-            latency_ms: 4.0,
+            latency_ms: 0.5,
         }
     }
 }
