@@ -29,6 +29,7 @@ mod stage;
 mod supervisor;
 
 pub mod emulators;
+pub mod stages;
 
 pub use edge::{Edge, EdgeStats};
 pub use error::SpineError;

@@ -1,0 +1,6 @@
+//! The acquisition stages. Each is a thin actor around `stretchcap-acquire`; its input
+//! comes through a typed `Edge`, so a live source (a serial port, a socket) and a replay of
+//! a recorded raw stream feed it alike.
+
+pub mod board;
+pub mod serial_source;
