@@ -30,7 +30,13 @@ fn config(stages: &str) -> Arc<SessionConfig> {
 }
 
 fn frame(i: u64) -> MocapFrame {
-    MocapFrame { frame: FrameIndex(i), mocap_time_s: i as f64, host_time_ns: HostTimeNs(i), markers: vec![] }
+    MocapFrame {
+        frame: FrameIndex(i),
+        mocap_time_s: i as f64,
+        transmit_time_s: i as f64,
+        host_time_ns: HostTimeNs(i),
+        markers: vec![],
+    }
 }
 
 /// A stage that forwards frames, optionally slowly, optionally panicking once after

@@ -33,6 +33,7 @@ fn inspect_json_is_the_documented_interface() -> Result<(), Box<dyn std::error::
             MocapFrame {
                 frame: FrameIndex(i),
                 mocap_time_s: 0.0,
+                transmit_time_s: 0.003,
                 host_time_ns: HostTimeNs(100 + i),
                 markers: vec![marker],
             },

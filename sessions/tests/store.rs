@@ -15,6 +15,7 @@ fn frame(i: u64) -> MocapFrame {
     MocapFrame {
         frame: FrameIndex(i),
         mocap_time_s: i as f64 / 240.0,
+        transmit_time_s: i as f64 / 240.0 + 0.003,
         host_time_ns: HostTimeNs(1_000 + i * 4_166_667),
         markers: (0..21)
             .map(|m| MocapMarker {
@@ -89,7 +90,7 @@ fn rows_roundtrip_across_segments_in_order() {
     assert_eq!((s.name.as_str(), s.rows, s.segments), ("mocap_frames", 103, 4));
     assert_eq!(s.first_ns, Some(frame(0).host_time_ns.0));
     assert_eq!(s.last_ns, Some(frame(102).host_time_ns.0));
-    assert_eq!(s.schema_version, Some(1));
+    assert_eq!(s.schema_version, Some(2));
 }
 
 #[test]
@@ -238,10 +239,11 @@ fn newer_schema_version_is_refused_naming_stream_file_and_versions() {
     ok(w.append(frame(0), HostTimeNs(0)));
     ok(w.close());
     drop(session);
-    // Rewrite the segment as if a future build had written version 2.
+    // Rewrite the segment as if a future build had written the next version.
     let seg = ok(list_segments(&dir, MocapFrame::STREAM)).remove(0).path;
     let mut schema = (*schema_of::<MocapFrame>()).clone();
-    schema.metadata.insert(SCHEMA_VERSION_KEY, "2");
+    let next = (MocapFrame::VERSION + 1).to_string();
+    schema.metadata.insert(SCHEMA_VERSION_KEY, next.clone());
     let columns = ok(to_batch(&[frame(0)])).columns().to_vec();
     let batch = ok(arrow::record_batch::RecordBatch::try_new(Arc::new(schema.clone()), columns));
     let file = ok(std::fs::File::create(&seg));
@@ -255,7 +257,8 @@ fn newer_schema_version_is_refused_naming_stream_file_and_versions() {
     };
     assert!(err.contains("mocap_frames"), "{err}");
     assert!(err.contains("seg-000001.parquet"), "{err}");
-    assert!(err.contains("version 2") && err.contains("up to 1"), "{err}");
+    let current = format!("up to {}", MocapFrame::VERSION);
+    assert!(err.contains(&format!("version {next}")) && err.contains(&current), "{err}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ pub fn mocap_frame(i: u64, markers: i32) -> MocapFrame {
     MocapFrame {
         frame: FrameIndex(i),
         mocap_time_s: i as f64 / 240.0,
+        transmit_time_s: i as f64 / 240.0 + 0.003,
         host_time_ns: HostTimeNs(i * 4_166_667),
         markers: (0..markers)
             .map(|m| MocapMarker {

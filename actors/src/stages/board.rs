@@ -48,8 +48,9 @@ pub enum PortEvent {
 pub struct BoardOutputs {
     /// The raw chunks, as read (`raw_serial`).
     pub raw: Edge<Rows<RawSerialChunk>>,
-    /// Per-reading rows (`board_readings`).
-    pub readings: Edge<Rows<BoardReading>>,
+    /// Per-reading rows (`board_readings`), to every listed edge (the recorder, and the
+    /// synchronizer, which fits the board's clock to them).
+    pub readings: Vec<Edge<Rows<BoardReading>>>,
     /// Each finished round, to every listed edge (the recorder, the synchronizer).
     pub cells: Vec<Edge<Rows<CellFrame>>>,
 }
@@ -143,7 +144,9 @@ impl BoardStage {
             }
         }
         if !readings.is_empty() {
-            let _ = self.args.out.readings.send(Rows(readings)).await;
+            for edge in &self.args.out.readings {
+                let _ = edge.send(Rows(readings.clone())).await;
+            }
         }
         self.emit_cells(cells).await;
     }

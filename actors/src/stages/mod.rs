@@ -3,4 +3,7 @@
 //! a recorded raw stream feed it alike.
 
 pub mod board;
+pub mod mocap;
+pub mod natnet_source;
 pub mod serial_source;
+pub mod synchronizer;

@@ -29,6 +29,9 @@ pub struct MocapFrame {
     pub frame: FrameIndex,
     /// Mid-exposure time on the mocap system's clock, in seconds.
     pub mocap_time_s: f64,
+    /// When the server transmitted the frame, on the mocap system's clock, in seconds (the
+    /// clock fit uses it: the delay from transmit to arrival is only the network's).
+    pub transmit_time_s: f64,
     /// When the host received the frame, on the host's monotonic clock.
     pub host_time_ns: HostTimeNs,
     /// The markers of this frame.
@@ -49,12 +52,13 @@ pub(crate) fn marker_fields() -> Vec<FieldRef> {
 
 impl StreamRecord for MocapFrame {
     const STREAM: &'static str = "mocap_frames";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
 
     fn fields() -> Vec<FieldRef> {
         vec![
             field("frame", DataType::UInt64, false, ""),
             field("mocap_time_s", DataType::Float64, false, "s"),
+            field("transmit_time_s", DataType::Float64, false, "s"),
             field("host_time_ns", DataType::UInt64, false, "ns"),
             struct_of("markers", marker_fields()),
         ]
@@ -80,12 +84,14 @@ mod tests {
             MocapFrame {
                 frame: FrameIndex(10),
                 mocap_time_s: 0.041_666,
+                transmit_time_s: 0.044_666,
                 host_time_ns: HostTimeNs(41_666_000),
                 markers: vec![marker(1, 10.5), marker(2, -3.25)],
             },
             MocapFrame {
                 frame: FrameIndex(11),
                 mocap_time_s: 0.045_833,
+                transmit_time_s: 0.048_833,
                 host_time_ns: HostTimeNs(45_833_000),
                 markers: vec![],
             },

@@ -2,6 +2,7 @@
 
 mod board;
 mod cells;
+mod clocks;
 mod events;
 mod labels;
 mod meshes;
@@ -13,6 +14,7 @@ mod truth;
 
 pub use board::BoardReading;
 pub use cells::CellFrame;
+pub use clocks::ClockEstimate;
 pub use events::{EventKind, PipelineEvent};
 pub use labels::{LabelAssignment, LabelStatus};
 pub use meshes::ReconstructedMesh;

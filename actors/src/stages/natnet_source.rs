@@ -1,0 +1,75 @@
+//! A NatNet client: sends NAT_CONNECT to the server's command port until SERVERINFO comes
+//! back, then receives frames on its data socket (the server learns the socket from a
+//! keep-alive, re-sent every second) and feeds them to the mocap stage.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use stretchcap_protocol::natnet::{self, NatNetVersion, Packet};
+use stretchcap_schemas::SharedClock;
+use tokio::net::UdpSocket;
+use tokio::sync::watch;
+
+use crate::Edge;
+use crate::stages::mocap::{Datagram, ServerAnnounced};
+
+/// NatNet's keep-alive message: id 10, no payload.
+const KEEPALIVE: [u8; 4] = [10, 0, 0, 0];
+
+/// Where the client connects.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NatNetSourceConfig {
+    /// The server's command socket.
+    pub server_command: SocketAddr,
+    /// Where to bind the client's data socket.
+    pub bind: SocketAddr,
+    /// The version to announce in NAT_CONNECT.
+    pub version: NatNetVersion,
+}
+
+/// Runs the client until `stop` turns true.
+pub async fn run_natnet_source(
+    config: NatNetSourceConfig,
+    datagrams: Edge<Datagram>,
+    announced: Edge<ServerAnnounced>,
+    clock: SharedClock,
+    mut stop: watch::Receiver<bool>,
+) -> std::io::Result<()> {
+    let socket = UdpSocket::bind(config.bind).await?;
+    let connect = natnet::encode_connect("stretchcap", [config.version.major, config.version.minor, 0, 0]);
+    let mut buf = vec![0u8; 65_536];
+    let mut server_data: Option<SocketAddr> = None;
+    let mut retry = tokio::time::interval(Duration::from_millis(500));
+    let mut keepalive = tokio::time::interval(Duration::from_secs(1));
+    loop {
+        tokio::select! {
+            _ = stop.changed() => return Ok(()),
+            _ = retry.tick(), if server_data.is_none() => {
+                socket.send_to(&connect, config.server_command).await?;
+            }
+            _ = keepalive.tick(), if server_data.is_some() => {
+                if let Some(to) = server_data {
+                    let _ = socket.send_to(&KEEPALIVE, to).await;
+                }
+            }
+            r = socket.recv_from(&mut buf) => {
+                // An ICMP error from a server not yet up must not end the client.
+                let Ok((n, from)) = r else { continue };
+                let now = clock.now();
+                if from == config.server_command {
+                    if let Ok(Packet::ServerInfo(info)) = natnet::decode_packet(&buf[..n], config.version) {
+                        let data = SocketAddr::new(from.ip(), info.data_port);
+                        server_data = Some(data);
+                        let _ = socket.send_to(&KEEPALIVE, data).await;
+                        let _ = announced.send(ServerAnnounced(info)).await;
+                    }
+                    continue;
+                }
+                let msg = Datagram { host_time_ns: now, source: from.to_string(), bytes: buf[..n].to_vec() };
+                if datagrams.send(msg).await.is_err() {
+                    return Ok(());
+                }
+            }
+        }
+    }
+}
