@@ -29,6 +29,7 @@ mod stage;
 mod supervisor;
 
 pub mod emulators;
+pub mod graph;
 pub mod stages;
 
 pub use edge::{Edge, EdgeStats};

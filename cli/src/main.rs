@@ -24,6 +24,8 @@ enum Command {
     Layout(commands::layout::LayoutCommand),
     /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
     Simulate(commands::simulate::Args),
+    /// Re-run the acquisition graph from a session's raw streams into a new session.
+    Replay(commands::replay::Args),
     /// Run the board or mocap emulator live, in real time.
     #[command(subcommand)]
     Sim(commands::sim::SimCommand),
@@ -47,6 +49,7 @@ fn main() -> std::process::ExitCode {
         Command::Layout(cmd) => commands::layout::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),
+        Command::Replay(args) => commands::replay::run(args),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };
     match result {

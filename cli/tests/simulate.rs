@@ -101,3 +101,89 @@ fn bad_arguments_are_named_in_the_error() {
     let o = stretchcap(&["simulate", "--corrupt", "2", "--out", out.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--corrupt"));
 }
+
+/// A simulated session replayed through the acquisition graph: every raw row arrives, the
+/// cells match the truth, and the synchronized markers sit on the true markers.
+#[test]
+fn replaying_a_simulated_session_recovers_the_truth() {
+    use stretchcap_schemas::streams::{CellFrame, ClockEstimate, SyncQuality, SyncedFrame};
+    let dir = tempfile::tempdir().unwrap();
+    let (sim, rep) = (dir.path().join("sim"), dir.path().join("rep"));
+    let o = stretchcap(&[
+        "simulate",
+        "--scenario",
+        "elbow",
+        "--duration",
+        "12",
+        "--seed",
+        "7",
+        "--corrupt",
+        "2e-5",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = stretchcap(&["replay", sim.to_str().unwrap(), "--out", rep.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let truth_rounds = StreamReader::<TruthRound>::open(&sim).unwrap().read_all().unwrap();
+    let cells = StreamReader::<CellFrame>::open(&rep).unwrap().read_all().unwrap();
+    let mut matched = 0;
+    for c in cells.iter().filter(|c| c.complete) {
+        if let Some(t) = truth_rounds.iter().find(|t| t.end_host_ns == c.host_time_ns) {
+            let worst = c.cells_pf.iter().zip(&t.seen_pf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(worst < 1.0, "round at {}: worst cell error {worst} pF", c.host_time_ns.0);
+            matched += 1;
+        }
+    }
+    assert!(matched * 10 >= truth_rounds.len() * 8, "{matched} of {} rounds matched", truth_rounds.len());
+
+    // The simulated host timeline is the replay's: clock estimates compare directly.
+    let clocks = StreamReader::<ClockEstimate>::open(&rep).unwrap().read_all().unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sim.join("manifest.json")).unwrap()).unwrap();
+    let board = &manifest["config"]["board"];
+    let last = clocks.iter().rev().find(|c| c.source == "board").unwrap();
+    let truth_us = board["clock_offset_us"].as_f64().unwrap()
+        + last.host_time_ns.0 as f64 * 1e-3 * (1.0 + board["clock_drift_ppm"].as_f64().unwrap() * 1e-6);
+    assert!(
+        (last.device_time_us - truth_us).abs() < 1_000.0,
+        "board clock off by {} µs",
+        last.device_time_us - truth_us
+    );
+
+    let truth_mocap = StreamReader::<TruthMocapFrame>::open(&sim).unwrap().read_all().unwrap();
+    let synced = StreamReader::<SyncedFrame>::open(&rep).unwrap().read_all().unwrap();
+    let room = |f: &TruthMocapFrame, m: usize| -> [f64; 3] {
+        let (r, p) = (&f.limb_to_room, f.markers_mm[m].map(f64::from));
+        [0, 1, 2].map(|i| r[4 * i] * p[0] + r[4 * i + 1] * p[1] + r[4 * i + 2] * p[2] + r[4 * i + 3])
+    };
+    let (mut sum, mut n) = (0.0, 0usize);
+    for f in synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial) {
+        let t = f.host_time_ns.0;
+        let i = truth_mocap.partition_point(|m| m.host_time_ns.0 <= t);
+        let (Some(a), Some(b)) = (i.checked_sub(1).and_then(|j| truth_mocap.get(j)), truth_mocap.get(i)) else {
+            continue;
+        };
+        let u = (t - a.host_time_ns.0) as f64 / (b.host_time_ns.0 - a.host_time_ns.0) as f64;
+        for s in &f.markers {
+            let best = (0..a.markers_mm.len())
+                .map(|m| {
+                    let (p, q) = (room(a, m), room(b, m));
+                    let x = [0, 1, 2].map(|k| p[k] + u * (q[k] - p[k]));
+                    ((x[0] - f64::from(s.x_mm)).powi(2)
+                        + (x[1] - f64::from(s.y_mm)).powi(2)
+                        + (x[2] - f64::from(s.z_mm)).powi(2))
+                    .sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            if best < 10.0 {
+                sum += best;
+                n += 1;
+            }
+        }
+    }
+    let mean = sum / n.max(1) as f64;
+    assert!(n > 300, "{n} synchronized marker samples");
+    assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
+}

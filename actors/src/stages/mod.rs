@@ -5,5 +5,6 @@
 pub mod board;
 pub mod mocap;
 pub mod natnet_source;
+pub mod replay_source;
 pub mod serial_source;
 pub mod synchronizer;

@@ -1,0 +1,150 @@
+//! The acquisition graph: board stage, mocap-ingest stage and synchronizer with a recorder
+//! for every stream they make, wired through typed edges. Live sources (serial port, NatNet
+//! client) and replay sources feed the same inputs.
+
+use std::sync::Arc;
+
+use kameo::actor::ActorRef;
+use stretchcap_protocol::natnet::NatNetVersion;
+use stretchcap_schemas::streams::{
+    BoardReading, CellFrame, ClockEstimate, MocapFrame, RawDatagram, RawSerialChunk, SyncedFrame,
+};
+use stretchcap_sensor::Readout;
+use stretchcap_sensor::physics::Ne555;
+use stretchcap_sessions::Session;
+
+use crate::Edge;
+use crate::Spawner;
+use crate::stages::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBytes};
+use crate::stages::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
+use crate::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs};
+
+/// What the graph needs to know about the sensor and the mocap.
+#[derive(Clone, Debug)]
+pub struct GraphSpec {
+    /// The layout's readout.
+    pub readout: Readout,
+    /// The board's NE555 resistors.
+    pub ne555: Ne555,
+    /// Each cell's rest capacitance, pF (for the area-ratio column).
+    pub rest_pf: Vec<f64>,
+    /// Whether a mocap feeds the graph.
+    pub mocap: bool,
+    /// The NatNet version until the server announces one.
+    pub natnet: NatNetVersion,
+    /// The mocap's host-tick frequency until the server announces one, Hz.
+    pub clock_frequency: u64,
+    /// How long a round waits for the mocap to pass its instant, ns.
+    pub sync_wait_ns: u64,
+}
+
+/// The running graph.
+pub struct AcquisitionGraph {
+    spawner: Spawner,
+    board: ActorRef<BoardStage>,
+    mocap: Option<ActorRef<MocapStage>>,
+}
+
+impl AcquisitionGraph {
+    /// Spawns the graph under `spawner`, recording into `session`.
+    pub async fn spawn(spawner: Spawner, session: &Arc<Session>, spec: GraphSpec) -> AcquisitionGraph {
+        spawner.record_events(session).await;
+        let synced = spawner.recorder::<SyncedFrame>(session).await;
+        let clocks = spawner.recorder::<ClockEstimate>(session).await;
+        let sync = spawner
+            .supervise::<Synchronizer>(
+                "synchronizer",
+                SynchronizerArgs {
+                    stage: spawner.stage_context("synchronizer"),
+                    wait_ns: spec.sync_wait_ns,
+                    expect_mocap: spec.mocap,
+                    out: SyncOutputs {
+                        synced: vec![spawner.edge("synchronizer->synced_frames", "recorder", &synced)],
+                        clocks: spawner.edge("synchronizer->clock_estimates", "recorder", &clocks),
+                    },
+                },
+            )
+            .await;
+        let mocap = if spec.mocap {
+            let raw = spawner.recorder::<RawDatagram>(session).await;
+            let frames = spawner.recorder::<MocapFrame>(session).await;
+            Some(
+                spawner
+                    .supervise::<MocapStage>(
+                        "mocap-ingest",
+                        MocapStageArgs {
+                            stage: spawner.stage_context("mocap-ingest"),
+                            version: spec.natnet,
+                            clock_frequency: spec.clock_frequency,
+                            out: MocapOutputs {
+                                raw: spawner.edge("mocap-ingest->raw_natnet", "recorder", &raw),
+                                frames: vec![
+                                    spawner.edge("mocap-ingest->mocap_frames", "recorder", &frames),
+                                    spawner.edge("mocap-ingest->synchronizer", "synchronizer", &sync),
+                                ],
+                            },
+                        },
+                    )
+                    .await,
+            )
+        } else {
+            None
+        };
+        let raw = spawner.recorder::<RawSerialChunk>(session).await;
+        let readings = spawner.recorder::<BoardReading>(session).await;
+        let cells = spawner.recorder::<CellFrame>(session).await;
+        let board = spawner
+            .supervise::<BoardStage>(
+                "board",
+                BoardStageArgs {
+                    stage: spawner.stage_context("board"),
+                    readout: spec.readout,
+                    ne555: spec.ne555,
+                    rest_pf: spec.rest_pf,
+                    out: BoardOutputs {
+                        raw: spawner.edge("board->raw_serial", "recorder", &raw),
+                        readings: vec![
+                            spawner.edge("board->board_readings", "recorder", &readings),
+                            spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
+                        ],
+                        cells: vec![
+                            spawner.edge("board->cell_frames", "recorder", &cells),
+                            spawner.edge("board->synchronizer", "synchronizer", &sync),
+                        ],
+                    },
+                },
+            )
+            .await;
+        AcquisitionGraph { spawner, board, mocap }
+    }
+
+    /// The spawner (for events and stage status).
+    pub fn spawner(&self) -> &Spawner {
+        &self.spawner
+    }
+
+    /// Where the board's bytes go.
+    pub fn serial_input(&self) -> Edge<SerialBytes> {
+        self.spawner.edge("source->board", "board", &self.board)
+    }
+
+    /// Where the serial port's state changes go.
+    pub fn port_events(&self) -> Edge<PortEvent> {
+        self.spawner.edge("source->board.port", "board", &self.board)
+    }
+
+    /// Where the mocap's datagrams go, if the graph has a mocap.
+    pub fn datagram_input(&self) -> Option<Edge<Datagram>> {
+        self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest", "mocap-ingest", m))
+    }
+
+    /// Where the mocap server's announcement goes, if the graph has a mocap.
+    pub fn server_input(&self) -> Option<Edge<ServerAnnounced>> {
+        self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest.server", "mocap-ingest", m))
+    }
+
+    /// Drains every stage and recorder; returns the final status for the manifest.
+    pub async fn shutdown(self) -> serde_json::Value {
+        self.spawner.shutdown().await
+    }
+}
