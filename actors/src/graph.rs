@@ -34,8 +34,11 @@ pub struct GraphSpec {
     pub natnet: NatNetVersion,
     /// The mocap's host-tick frequency until the server announces one, Hz.
     pub clock_frequency: u64,
-    /// How long a round waits for the mocap to pass its instant, ns.
+    /// How long the board may run past a round before it is emitted without a stalled
+    /// mocap, ns (`u64::MAX` in a replay, whose end flushes everything).
     pub sync_wait_ns: u64,
+    /// How far the mocap's arrivals must pass a round's arrival before it is emitted, ns.
+    pub sync_margin_ns: u64,
 }
 
 /// The running graph.
@@ -57,6 +60,7 @@ impl AcquisitionGraph {
                 SynchronizerArgs {
                     stage: spawner.stage_context("synchronizer"),
                     wait_ns: spec.sync_wait_ns,
+                    margin_ns: spec.sync_margin_ns,
                     expect_mocap: spec.mocap,
                     out: SyncOutputs {
                         synced: vec![spawner.edge("synchronizer->synced_frames", "recorder", &synced)],

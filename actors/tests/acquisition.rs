@@ -11,15 +11,12 @@ use stretchcap_actors::emulators::natnet_server::{NatNetServer, NatNetServerConf
 use stretchcap_actors::emulators::pace::{Pace, Pacer, spawn_world};
 use stretchcap_actors::emulators::serial_emitter::{emit_serial, serial_event};
 use stretchcap_actors::emulators::shipped::load_scenario;
-use stretchcap_actors::stages::board::{BoardOutputs, BoardStage, BoardStageArgs};
-use stretchcap_actors::stages::mocap::{MocapOutputs, MocapStage, MocapStageArgs};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
+use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
 use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
-use stretchcap_actors::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs};
 use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_schemas::streams::{
-    BoardReading, CellFrame, ClockEstimate, MocapFrame, RawDatagram, RawSerialChunk, SyncQuality, SyncedFrame,
-};
+use stretchcap_schemas::streams::{CellFrame, ClockEstimate, MocapFrame, SyncQuality, SyncedFrame};
 use stretchcap_sensor::Readout;
 use stretchcap_sessions::{Anchors, Session, StreamReader};
 use stretchcap_sim::{Scenario, World, WorldParams};
@@ -50,69 +47,17 @@ async fn pty_and_udp_capture_matches_the_truth() {
     )
     .unwrap();
     let clock = SystemClock::shared();
-    let spawner = Spawner::new(cfg, clock.clone());
-    spawner.record_events(&session).await;
-    let synced_rec = spawner.recorder::<SyncedFrame>(&session).await;
-    let clocks_rec = spawner.recorder::<ClockEstimate>(&session).await;
-    let sync = spawner
-        .supervise::<Synchronizer>(
-            "synchronizer",
-            SynchronizerArgs {
-                stage: spawner.stage_context("synchronizer"),
-                wait_ns: 500_000_000,
-                expect_mocap: true,
-                out: SyncOutputs {
-                    synced: vec![spawner.edge("sync->synced", "recorder", &synced_rec)],
-                    clocks: spawner.edge("sync->clocks", "recorder", &clocks_rec),
-                },
-            },
-        )
-        .await;
-    let raw_rec = spawner.recorder::<RawSerialChunk>(&session).await;
-    let readings_rec = spawner.recorder::<BoardReading>(&session).await;
-    let cells_rec = spawner.recorder::<CellFrame>(&session).await;
-    let board = spawner
-        .supervise::<BoardStage>(
-            "board",
-            BoardStageArgs {
-                stage: spawner.stage_context("board"),
-                readout: Readout::for_layout(&l.layout),
-                ne555: params.board.ne555,
-                rest_pf,
-                out: BoardOutputs {
-                    raw: spawner.edge("board->raw", "recorder", &raw_rec),
-                    readings: vec![
-                        spawner.edge("board->readings", "recorder", &readings_rec),
-                        spawner.edge("board->sync.readings", "synchronizer", &sync),
-                    ],
-                    cells: vec![
-                        spawner.edge("board->cells", "recorder", &cells_rec),
-                        spawner.edge("board->sync", "synchronizer", &sync),
-                    ],
-                },
-            },
-        )
-        .await;
-    let raw_udp = spawner.recorder::<RawDatagram>(&session).await;
-    let frames_rec = spawner.recorder::<MocapFrame>(&session).await;
-    let mocap = spawner
-        .supervise::<MocapStage>(
-            "mocap-ingest",
-            MocapStageArgs {
-                stage: spawner.stage_context("mocap-ingest"),
-                version: params.natnet,
-                clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
-                out: MocapOutputs {
-                    raw: spawner.edge("mocap->raw", "recorder", &raw_udp),
-                    frames: vec![
-                        spawner.edge("mocap->frames", "recorder", &frames_rec),
-                        spawner.edge("mocap->sync", "synchronizer", &sync),
-                    ],
-                },
-            },
-        )
-        .await;
-
+    let spec = GraphSpec {
+        readout: Readout::for_layout(&l.layout),
+        ne555: params.board.ne555,
+        rest_pf,
+        mocap: true,
+        natnet: params.natnet,
+        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
+        sync_wait_ns: 500_000_000,
+        sync_margin_ns: 100_000_000,
+    };
+    let graph = AcquisitionGraph::spawn(Spawner::new(cfg.clone(), clock.clone()), &session, spec.clone()).await;
     // The emulators: a pty for the board, a NatNet server for the mocap.
     let (master, slave) = tokio_serial::SerialStream::pair().unwrap();
     let path = slave.name().unwrap();
@@ -129,15 +74,15 @@ async fn pty_and_udp_capture_matches_the_truth() {
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let serial = tokio::spawn(run_serial_source(
         SerialSourceConfig::new(&path, 921_600),
-        spawner.edge("source->board", "board", &board),
-        spawner.edge("source->board.events", "board", &board),
+        graph.serial_input(),
+        graph.port_events(),
         clock.clone(),
         stop_rx.clone(),
     ));
     let natnet = tokio::spawn(run_natnet_source(
         NatNetSourceConfig { server_command: command, bind: "127.0.0.1:0".parse().unwrap(), version: params.natnet },
-        spawner.edge("source->mocap", "mocap-ingest", &mocap),
-        spawner.edge("source->mocap.server", "mocap-ingest", &mocap),
+        graph.datagram_input().unwrap(),
+        graph.server_input().unwrap(),
         clock.clone(),
         stop_rx,
     ));
@@ -174,7 +119,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
     natnet.await.unwrap().unwrap();
     drop(port);
     drop(slave);
-    let status = spawner.shutdown().await;
+    let status = graph.shutdown().await;
     session.close(status).unwrap();
     let dir = session.dir().to_path_buf();
     drop(session);
@@ -221,4 +166,26 @@ async fn pty_and_udp_capture_matches_the_truth() {
     eprintln!("synchronized markers: mean error {mean:.3} mm over {n} samples in {} rounds", good.len());
     assert!(n > 500);
     assert!(mean < 0.5, "mean synchronized marker error {mean} mm");
+
+    // Replaying the live session's raw streams gives the same derived streams, byte for byte.
+    let again = Session::create(
+        &tmp.path().join("replay"),
+        cfg.to_json(),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        cfg.flush,
+    )
+    .unwrap();
+    let replay_spec = GraphSpec { sync_wait_ns: u64::MAX, ..spec };
+    let graph = AcquisitionGraph::spawn(Spawner::new(cfg, SystemClock::shared()), &again, replay_spec).await;
+    let (serial, datagrams) = read_raw(&dir).unwrap();
+    let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+    assert_eq!(stats.datagrams, frames.len() as u64);
+    again.close(graph.shutdown().await).unwrap();
+    let replayed = again.dir().to_path_buf();
+    drop(again);
+    let cells_live = StreamReader::<CellFrame>::open(&dir).unwrap().read_all().unwrap();
+    let cells_replay = StreamReader::<CellFrame>::open(&replayed).unwrap().read_all().unwrap();
+    assert_eq!(cells_live, cells_replay, "replayed cell frames differ from the live run's");
+    let synced_replay = StreamReader::<SyncedFrame>::open(&replayed).unwrap().read_all().unwrap();
+    assert_eq!(synced, synced_replay, "replayed synchronized frames differ from the live run's");
 }

@@ -1,12 +1,16 @@
 //! The synchronizer: board rounds and mocap frames onto the host clock, and the mocap's
 //! tracks sampled at each round's instant.
 //!
-//! Each source's clock is fitted continuously to the lower envelope of its (device time,
-//! arrival) pairs: the board's from every reading, the mocap's from each frame's transmit
-//! time (its delay to the host is only the network's). A round's instant is the midpoint of
-//! its readings on the board clock (see `stretchcap_acquire::RoundAssembler`); a round is
-//! emitted once the mocap has frames past that instant, or once the mocap is `wait` behind
-//! (then with the markers it has, flagged). Fits are recorded as `clock_estimates`.
+//! Each source's clock is fitted to the lower envelope of its (device time, arrival) pairs:
+//! the board's from every reading, the mocap's from each frame's transmit time (its delay to
+//! the host is only the network's). A round's instant is the midpoint of its readings on the
+//! board clock (see `stretchcap_acquire::RoundAssembler`).
+//!
+//! Its output depends only on the data, never on how the board's and the mocap's messages
+//! interleave in its mailbox, so a replay reproduces a live run byte for byte: a round that
+//! arrived at host time `a` is emitted once the mocap's arrivals have passed `a + margin`
+//! (or, if the mocap stalls, once the board's have passed `a + wait`), using exactly the
+//! samples and frames that arrived by `a + margin`. Fits are recorded as `clock_estimates`.
 
 use std::collections::VecDeque;
 use std::ops::ControlFlow;
@@ -36,9 +40,13 @@ pub struct SyncOutputs {
 pub struct SynchronizerArgs {
     /// Its context.
     pub stage: StageContext,
-    /// How long a round waits for the mocap to pass its instant, ns.
+    /// How long after a round's arrival the board may run on before the round is emitted
+    /// without waiting further for a stalled mocap, ns.
     pub wait_ns: u64,
-    /// Whether there is a mocap at all (a live session without one emits at once).
+    /// How far past a round's arrival the mocap's arrivals must be before the round is
+    /// emitted (covers the mocap's latency and the frame after the instant), ns.
+    pub margin_ns: u64,
+    /// Whether there is a mocap at all (a session without one emits at once).
     pub expect_mocap: bool,
     /// Outputs.
     pub out: SyncOutputs,
@@ -50,10 +58,13 @@ pub struct Synchronizer {
     board: ClockEstimator,
     mocap: ClockEstimator,
     board_epoch: Option<u32>,
+    board_samples: VecDeque<(u32, u64, u64)>,
+    mocap_frames: VecDeque<MocapFrame>,
     tracks: TrackBuffer,
     pending: VecDeque<CellFrame>,
-    newest_arrival_ns: u64,
-    last_estimate_ns: u64,
+    board_watermark: u64,
+    mocap_watermark: u64,
+    last_estimate_ns: Option<u64>,
 }
 
 impl Actor for Synchronizer {
@@ -67,10 +78,13 @@ impl Actor for Synchronizer {
             board: ClockEstimator::new(1.0, 30, 3),
             mocap: ClockEstimator::new(1.0, 30, 3),
             board_epoch: None,
+            board_samples: VecDeque::new(),
+            mocap_frames: VecDeque::new(),
             tracks: TrackBuffer::new(10_000_000_000, 30_000_000),
             pending: VecDeque::new(),
-            newest_arrival_ns: 0,
-            last_estimate_ns: 0,
+            board_watermark: 0,
+            mocap_watermark: 0,
+            last_estimate_ns: None,
         })
     }
 
@@ -91,72 +105,99 @@ impl Actor for Synchronizer {
 }
 
 impl Synchronizer {
-    fn round_instant(&self, c: &CellFrame) -> Option<u64> {
-        let fit = self.board.fit()?;
-        Some(fit.host_ns(c.device_time_us.0 as f64).round().max(0.0) as u64)
+    /// Feeds the clock fits and the track buffer every sample that arrived by `board_by`
+    /// (board) and `mocap_by` (mocap), in arrival order.
+    fn advance(&mut self, board_by: u64, mocap_by: u64) {
+        while let Some(&(epoch, device_us, host_ns)) = self.board_samples.front() {
+            if host_ns > board_by {
+                break;
+            }
+            self.board_samples.pop_front();
+            if self.board_epoch != Some(epoch) {
+                // A reset restarts the board's clock: the old fit no longer applies.
+                self.board.reset();
+                self.board_epoch = Some(epoch);
+            }
+            self.board.push(device_us as f64, host_ns);
+        }
+        while self.mocap_frames.front().is_some_and(|f| f.host_time_ns.0 <= mocap_by) {
+            let Some(f) = self.mocap_frames.pop_front() else { break };
+            self.mocap.push(f.transmit_time_s * 1e6, f.host_time_ns.0);
+            if let Some(fit) = self.mocap.fit() {
+                let t = fit.host_ns(f.mocap_time_s * 1e6).round().max(0.0) as u64;
+                self.tracks.push(t, f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm])).collect());
+            }
+        }
+    }
+
+    fn synced(&self, c: CellFrame) -> SyncedFrame {
+        let instant = self.board.fit().map(|fit| fit.host_ns(c.device_time_us.0 as f64).round().max(0.0) as u64);
+        let mocap_ready = self.mocap.fit().is_some();
+        let (t, quality, markers) = match instant {
+            None => (c.host_time_ns.0, SyncQuality::Unconverged, vec![]),
+            Some(t) => {
+                let sample = if mocap_ready { self.tracks.sample(t) } else { None };
+                let markers: Vec<SyncedMarker> = sample
+                    .as_ref()
+                    .map(|s| {
+                        s.markers
+                            .iter()
+                            .map(|&(id, p)| SyncedMarker { track_id: id, x_mm: p[0], y_mm: p[1], z_mm: p[2] })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                let quality = if !c.complete {
+                    SyncQuality::IncompleteRound
+                } else if !self.args.expect_mocap || sample.as_ref().is_some_and(|s| s.one_sided == 0) {
+                    SyncQuality::Good
+                } else if !mocap_ready {
+                    SyncQuality::Unconverged
+                } else {
+                    SyncQuality::Partial
+                };
+                (t, quality, markers)
+            }
+        };
+        SyncedFrame { round_seq: c.round_seq, host_time_ns: HostTimeNs(t), quality, cells_pf: c.cells_pf, markers }
     }
 
     async fn try_emit(&mut self, flush: bool) {
         let mut out = Vec::new();
-        while let Some(c) = self.pending.front() {
-            let instant = self.round_instant(c);
-            let mocap_ready = self.mocap.fit().is_some();
-            let newest = self.tracks.newest_ns();
-            let passed = matches!((instant, newest), (Some(t), Some(n)) if n > t);
-            let waited = c.host_time_ns.0 + self.args.wait_ns <= self.newest_arrival_ns;
-            if !(flush || passed || waited || (!self.args.expect_mocap && instant.is_some())) {
+        let mut estimates = Vec::new();
+        while let Some(arrival) = self.pending.front().map(|c| c.host_time_ns.0) {
+            let mocap_by = arrival.saturating_add(self.args.margin_ns);
+            let ready = flush
+                || !self.args.expect_mocap
+                || self.mocap_watermark > mocap_by
+                || self.board_watermark >= arrival.saturating_add(self.args.wait_ns);
+            if !ready {
                 break;
             }
             let Some(c) = self.pending.pop_front() else { break };
-            let (t, quality, markers) = match instant {
-                None => (c.host_time_ns.0, SyncQuality::Unconverged, vec![]),
-                Some(t) => {
-                    let sample = if mocap_ready { self.tracks.sample(t) } else { None };
-                    let markers: Vec<SyncedMarker> = sample
-                        .as_ref()
-                        .map(|s| {
-                            s.markers
-                                .iter()
-                                .map(|&(id, p)| SyncedMarker { track_id: id, x_mm: p[0], y_mm: p[1], z_mm: p[2] })
-                                .collect()
-                        })
-                        .unwrap_or_default();
-                    let quality = if !c.complete {
-                        SyncQuality::IncompleteRound
-                    } else if !mocap_ready && self.args.expect_mocap {
-                        SyncQuality::Unconverged
-                    } else if sample.as_ref().is_some_and(|s| s.one_sided == 0) || !self.args.expect_mocap {
-                        SyncQuality::Good
-                    } else {
-                        SyncQuality::Partial
-                    };
-                    (t, quality, markers)
-                }
-            };
-            out.push(SyncedFrame {
-                round_seq: c.round_seq,
-                host_time_ns: HostTimeNs(t),
-                quality,
-                cells_pf: c.cells_pf,
-                markers,
-            });
+            // The same cutoff however the round became ready, so the result depends on the
+            // data alone.
+            self.advance(arrival, mocap_by);
+            if self.last_estimate_ns.is_none_or(|t| arrival >= t + 1_000_000_000) {
+                self.last_estimate_ns = Some(arrival);
+                estimates.extend(self.estimates(arrival));
+            }
+            out.push(self.synced(c));
         }
         if !out.is_empty() {
             for e in &self.args.out.synced {
                 let _ = e.send(Rows(out.clone())).await;
             }
         }
+        if !estimates.is_empty() {
+            let _ = self.args.out.clocks.send(Rows(estimates)).await;
+        }
     }
 
-    async fn record_estimates(&mut self, now_ns: u64) {
-        if now_ns < self.last_estimate_ns + 1_000_000_000 {
-            return;
-        }
-        self.last_estimate_ns = now_ns;
+    fn estimates(&self, now_ns: u64) -> Vec<ClockEstimate> {
         let mut rows = Vec::new();
         for (source, est, epoch) in [("board", &self.board, self.board_epoch.unwrap_or(0)), ("mocap", &self.mocap, 0)] {
             if let Some(fit) = est.fit() {
-                // The device reading at `now`: invert the fit near its anchor.
+                // The device reading at `now`: the fit inverted.
                 let device_us =
                     fit.anchor_device_us + (now_ns as f64 - fit.anchor_host_ns) / (1e3 * (1.0 + fit.drift_ppm * 1e-6));
                 rows.push(ClockEstimate {
@@ -170,9 +211,7 @@ impl Synchronizer {
                 });
             }
         }
-        if !rows.is_empty() {
-            let _ = self.args.out.clocks.send(Rows(rows)).await;
-        }
+        rows
     }
 }
 
@@ -181,16 +220,8 @@ impl Message<Rows<BoardReading>> for Synchronizer {
 
     async fn handle(&mut self, rows: Rows<BoardReading>, _: &mut Context<Self, ()>) {
         for r in &rows.0 {
-            if self.board_epoch != Some(r.board_epoch) {
-                // A reset restarts the board's clock: the old fit no longer applies.
-                self.board.reset();
-                self.board_epoch = Some(r.board_epoch);
-            }
-            self.board.push(r.device_time_us.0 as f64, r.host_time_ns.0);
-            self.newest_arrival_ns = self.newest_arrival_ns.max(r.host_time_ns.0);
-        }
-        if let Some(last) = rows.0.last() {
-            self.record_estimates(last.host_time_ns.0).await;
+            self.board_samples.push_back((r.board_epoch, r.device_time_us.0, r.host_time_ns.0));
+            self.board_watermark = self.board_watermark.max(r.host_time_ns.0);
         }
         self.try_emit(false).await;
     }
@@ -201,12 +232,8 @@ impl Message<Rows<MocapFrame>> for Synchronizer {
 
     async fn handle(&mut self, rows: Rows<MocapFrame>, _: &mut Context<Self, ()>) {
         for f in rows.0 {
-            self.mocap.push(f.transmit_time_s * 1e6, f.host_time_ns.0);
-            self.newest_arrival_ns = self.newest_arrival_ns.max(f.host_time_ns.0);
-            if let Some(fit) = self.mocap.fit() {
-                let t = fit.host_ns(f.mocap_time_s * 1e6).round().max(0.0) as u64;
-                self.tracks.push(t, f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm])).collect());
-            }
+            self.mocap_watermark = self.mocap_watermark.max(f.host_time_ns.0);
+            self.mocap_frames.push_back(f);
         }
         self.try_emit(false).await;
     }
@@ -217,7 +244,7 @@ impl Message<Rows<CellFrame>> for Synchronizer {
 
     async fn handle(&mut self, rows: Rows<CellFrame>, _: &mut Context<Self, ()>) {
         for c in rows.0 {
-            self.newest_arrival_ns = self.newest_arrival_ns.max(c.host_time_ns.0);
+            self.board_watermark = self.board_watermark.max(c.host_time_ns.0);
             self.pending.push_back(c);
         }
         self.try_emit(false).await;

@@ -82,7 +82,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         mocap: !datagrams.is_empty(),
         natnet,
         clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
-        sync_wait_ns: 500_000_000,
+        // A replay never gives up on the mocap: its end flushes every round, so the output
+        // does not depend on how fast each stage ran.
+        sync_wait_ns: u64::MAX,
+        sync_margin_ns: 100_000_000,
     };
     let text = format!("[session]\nname = \"replay\"\noutput_dir = {:?}\n", args.out.display().to_string());
     let config = Arc::new(stretchcap_config::parse_str(&text, Path::new("<replay>"))?);
