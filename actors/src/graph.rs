@@ -39,6 +39,8 @@ pub struct GraphSpec {
     pub sync_wait_ns: u64,
     /// How far the mocap's arrivals must pass a round's arrival before it is emitted, ns.
     pub sync_margin_ns: u64,
+    /// Whether to record the raw streams (not when they are in the session already).
+    pub record_raw: bool,
 }
 
 /// The running graph.
@@ -70,7 +72,12 @@ impl AcquisitionGraph {
             )
             .await;
         let mocap = if spec.mocap {
-            let raw = spawner.recorder::<RawDatagram>(session).await;
+            let raw = if spec.record_raw {
+                let rec = spawner.recorder::<RawDatagram>(session).await;
+                Some(spawner.edge("mocap-ingest->raw_natnet", "recorder", &rec))
+            } else {
+                None
+            };
             let frames = spawner.recorder::<MocapFrame>(session).await;
             Some(
                 spawner
@@ -81,7 +88,7 @@ impl AcquisitionGraph {
                             version: spec.natnet,
                             clock_frequency: spec.clock_frequency,
                             out: MocapOutputs {
-                                raw: spawner.edge("mocap-ingest->raw_natnet", "recorder", &raw),
+                                raw,
                                 frames: vec![
                                     spawner.edge("mocap-ingest->mocap_frames", "recorder", &frames),
                                     spawner.edge("mocap-ingest->synchronizer", "synchronizer", &sync),
@@ -94,7 +101,12 @@ impl AcquisitionGraph {
         } else {
             None
         };
-        let raw = spawner.recorder::<RawSerialChunk>(session).await;
+        let raw = if spec.record_raw {
+            let rec = spawner.recorder::<RawSerialChunk>(session).await;
+            Some(spawner.edge("board->raw_serial", "recorder", &rec))
+        } else {
+            None
+        };
         let readings = spawner.recorder::<BoardReading>(session).await;
         let cells = spawner.recorder::<CellFrame>(session).await;
         let board = spawner
@@ -106,7 +118,7 @@ impl AcquisitionGraph {
                     ne555: spec.ne555,
                     rest_pf: spec.rest_pf,
                     out: BoardOutputs {
-                        raw: spawner.edge("board->raw_serial", "recorder", &raw),
+                        raw,
                         readings: vec![
                             spawner.edge("board->board_readings", "recorder", &readings),
                             spawner.edge("board->synchronizer.clock", "synchronizer", &sync),

@@ -56,6 +56,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
         clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
         sync_wait_ns: 500_000_000,
         sync_margin_ns: 100_000_000,
+        record_raw: true,
     };
     let graph = AcquisitionGraph::spawn(Spawner::new(cfg.clone(), clock.clone()), &session, spec.clone()).await;
     // The emulators: a pty for the board, a NatNet server for the mocap.

@@ -60,7 +60,7 @@ async fn the_board_stage_survives_corruption_and_an_unplug() {
     let readings_rec = spawner.recorder::<BoardReading>(&session).await;
     let cells_rec = spawner.recorder::<CellFrame>(&session).await;
     let out = BoardOutputs {
-        raw: spawner.edge("board->raw", "recorder", &raw_rec),
+        raw: Some(spawner.edge("board->raw", "recorder", &raw_rec)),
         readings: vec![spawner.edge("board->readings", "recorder", &readings_rec)],
         cells: vec![spawner.edge("board->cells", "recorder", &cells_rec)],
     };

@@ -60,6 +60,13 @@ fn simulate_writes_a_complete_session_that_its_seed_reproduces() {
     assert_eq!(serial(&a), serial(&b), "same seed, same serial bytes");
     assert_eq!(natnet(&a), natnet(&b), "same seed, same NatNet packets");
     assert_ne!(serial(&a), serial(&c), "another seed, another take");
+    // The derived streams come from the same graph a recording runs, and are reproducible.
+    let cells = |p: &Path| StreamReader::<stretchcap_schemas::streams::CellFrame>::open(p).unwrap().read_all().unwrap();
+    let synced =
+        |p: &Path| StreamReader::<stretchcap_schemas::streams::SyncedFrame>::open(p).unwrap().read_all().unwrap();
+    assert_eq!(cells(&a), cells(&b), "same seed, same cell frames");
+    assert_eq!(synced(&a), synced(&b), "same seed, same synchronized frames");
+    assert!(cells(&a).len() as u64 + 2 >= sim["rounds"].as_u64().unwrap(), "the graph found the rounds");
     let rounds = StreamReader::<TruthRound>::open(&a).unwrap().read_all().unwrap();
     assert_eq!(rounds.len() as u64, sim["rounds"].as_u64().unwrap());
     assert!(rounds.iter().all(|r| r.model_pf.len() == 92 && r.vertices_mm.len() > 1000));

@@ -46,8 +46,9 @@ pub enum PortEvent {
 /// Where the board stage sends what it makes.
 #[derive(Clone, Debug)]
 pub struct BoardOutputs {
-    /// The raw chunks, as read (`raw_serial`).
-    pub raw: Edge<Rows<RawSerialChunk>>,
+    /// The raw chunks, as read (`raw_serial`); `None` when they are recorded already
+    /// (deriving a simulated session's streams).
+    pub raw: Option<Edge<Rows<RawSerialChunk>>>,
     /// Per-reading rows (`board_readings`), to every listed edge (the recorder, and the
     /// synchronizer, which fits the board's clock to them).
     pub readings: Vec<Edge<Rows<BoardReading>>>,
@@ -158,7 +159,9 @@ impl Message<SerialBytes> for BoardStage {
     async fn handle(&mut self, msg: SerialBytes, _: &mut Context<Self, ()>) {
         let row = RawSerialChunk { host_time_ns: msg.host_time_ns, seq: self.seq, bytes: msg.bytes.clone() };
         self.seq += 1;
-        let _ = self.args.out.raw.send(Rows(vec![row])).await;
+        if let Some(raw) = &self.args.out.raw {
+            let _ = raw.send(Rows(vec![row])).await;
+        }
         let mut outputs = Vec::new();
         for d in self.decoder.push(&msg.bytes) {
             if let Decoded::Frame(f) = d {

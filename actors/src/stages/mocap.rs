@@ -36,8 +36,8 @@ pub struct ServerAnnounced(pub ServerInfo);
 /// Where the mocap stage sends what it makes.
 #[derive(Clone, Debug)]
 pub struct MocapOutputs {
-    /// Raw datagrams (`raw_natnet`).
-    pub raw: Edge<Rows<RawDatagram>>,
+    /// Raw datagrams (`raw_natnet`); `None` when they are recorded already.
+    pub raw: Option<Edge<Rows<RawDatagram>>>,
     /// Decoded frames, to every listed edge (recorder, synchronizer).
     pub frames: Vec<Edge<Rows<MocapFrame>>>,
 }
@@ -119,7 +119,9 @@ impl Message<Datagram> for MocapStage {
         let row = RawDatagram { host_time_ns: msg.host_time_ns, seq: self.seq, source: msg.source, bytes: msg.bytes };
         self.seq += 1;
         let decoded = natnet::decode_packet(&row.bytes, self.args.version);
-        let _ = self.args.out.raw.send(Rows(vec![row.clone()])).await;
+        if let Some(raw) = &self.args.out.raw {
+            let _ = raw.send(Rows(vec![row.clone()])).await;
+        }
         match decoded {
             Ok(Packet::Frame(f)) => {
                 if self.recent.contains(&f.frame_number) {

@@ -86,6 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // does not depend on how fast each stage ran.
         sync_wait_ns: u64::MAX,
         sync_margin_ns: 100_000_000,
+        record_raw: true,
     };
     let text = format!("[session]\nname = \"replay\"\noutput_dir = {:?}\n", args.out.display().to_string());
     let config = Arc::new(stretchcap_config::parse_str(&text, Path::new("<replay>"))?);

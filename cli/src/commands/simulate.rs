@@ -5,9 +5,17 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::Arc;
 use stretchcap_actors::emulators::c3d_export::C3dTake;
 use stretchcap_actors::emulators::record::record_world;
 use stretchcap_sessions::{Anchors, FlushPolicy, Session};
+
+use stretchcap_actors::emulators::pace::Pace;
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_actors::stages::replay_source::{ReplayStats, read_raw, replay_raw};
+use stretchcap_actors::{Spawner, SystemClock};
+use stretchcap_sensor::Readout;
+use stretchcap_sensor::physics::plate_capacitance_pf;
 use stretchcap_sim::WorldEvent;
 
 use crate::commands::sim_args::WorldArgs;
@@ -75,7 +83,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let status = serde_json::json!({ "simulation": summary, "c3d": c3d });
+    let (replayed, stages) = derive(&session, &built).context("deriving cells and synchronized frames")?;
+    let status = serde_json::json!({ "simulation": summary, "c3d": c3d, "derived": replayed, "stages": stages });
     session.close(status.clone()).context("closing the session")?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&status)?);
@@ -95,4 +104,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Runs the acquisition graph over the session's raw streams, as `replay` does, adding the
+/// derived streams (board readings, cells, mocap frames, clocks, synchronized frames) to
+/// the same session, so a simulated session holds what a recorded one does.
+fn derive(
+    session: &Arc<Session>,
+    built: &crate::commands::sim_args::BuiltWorld,
+) -> anyhow::Result<(ReplayStats, serde_json::Value)> {
+    let sensor = &built.scenario.spec.sensor;
+    let spec = GraphSpec {
+        readout: Readout::for_layout(&built.layout),
+        ne555: built.params.board.ne555,
+        rest_pf: built
+            .layout
+            .cells
+            .iter()
+            .map(|c| plate_capacitance_pf(c.area_mm2, sensor.epsilon_r, sensor.dielectric_mm))
+            .collect(),
+        mocap: true,
+        natnet: built.params.natnet,
+        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
+        sync_wait_ns: u64::MAX,
+        sync_margin_ns: 100_000_000,
+        record_raw: false,
+    };
+    let (serial, datagrams) = read_raw(session.dir())?;
+    let text = "[session]\nname = \"simulate\"\noutput_dir = \".\"\n";
+    let config = Arc::new(stretchcap_config::parse_str(text, std::path::Path::new("<simulate>"))?);
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    Ok(rt.block_on(async {
+        let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), session, spec).await;
+        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+        (stats, graph.shutdown().await)
+    }))
 }
