@@ -24,6 +24,8 @@ enum Command {
     Layout(commands::layout::LayoutCommand),
     /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
     Simulate(commands::simulate::Args),
+    /// Record a session live: the board on its serial port, the mocap over NatNet.
+    Record(commands::record::Args),
     /// Re-run the acquisition graph from a session's raw streams into a new session.
     Replay(commands::replay::Args),
     /// Run the board or mocap emulator live, in real time.
@@ -50,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
+        Command::Record(args) => commands::record::run(args),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };
     match result {

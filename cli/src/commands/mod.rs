@@ -5,6 +5,7 @@ pub mod bench_sim;
 pub mod config;
 pub mod inspect;
 pub mod layout;
+pub mod record;
 pub mod replay;
 pub mod sim;
 pub mod sim_args;

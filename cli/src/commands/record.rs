@@ -1,0 +1,139 @@
+//! `stretchcap record --config FILE [--duration S]`: the board, mocap-ingest and
+//! synchronizer stages under supervision, fed by the configured serial port and NatNet
+//! server, recording every stream until Ctrl-C or the duration, with a status line.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
+use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
+use stretchcap_actors::{Spawner, SystemClock};
+use stretchcap_config::{BoardSource, MocapSource};
+use stretchcap_protocol::natnet::NatNetVersion;
+use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
+use stretchcap_sensor::{Layout, Readout};
+use stretchcap_sessions::{Anchors, Session};
+
+/// Arguments of `record`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The session configuration (see `config/sessions/example.toml`).
+    #[arg(long)]
+    config: PathBuf,
+    /// Stop after this many seconds (default: at Ctrl-C).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The session directory (default: `OUTPUT_DIR/NAME-UNIXSECONDS`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Runs `record`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config = Arc::new(stretchcap_config::load(&args.config)?);
+    let Some(layout_path) = &config.session.layout else {
+        bail!("{}: session.layout: recording needs the sensor layout", args.config.display());
+    };
+    let text = std::fs::read_to_string(layout_path).with_context(|| format!("reading {}", layout_path.display()))?;
+    let layout = Layout::from_toml(&text, &layout_path.display().to_string())?;
+    let (port, baud) = match &config.sources.board {
+        Some(BoardSource::Serial { port, baud }) => (port.clone(), *baud),
+        Some(BoardSource::Replay { session }) => {
+            bail!("sources.board replays {}: use `stretchcap replay {}`", session.display(), session.display())
+        }
+        None => bail!("{}: sources.board: recording needs the board", args.config.display()),
+    };
+    let natnet = match &config.sources.mocap {
+        Some(MocapSource::Natnet { server, command_port, data_port, .. }) => {
+            let ip: std::net::IpAddr =
+                server.parse().with_context(|| format!("sources.mocap.server: {server:?} is not an IP address"))?;
+            let bind = if ip.is_loopback() { "127.0.0.1" } else { "0.0.0.0" };
+            Some(NatNetSourceConfig {
+                server_command: std::net::SocketAddr::new(ip, *command_port),
+                bind: format!("{bind}:{data_port}").parse()?,
+                version: NatNetVersion { major: 4, minor: 1 },
+            })
+        }
+        Some(MocapSource::Replay { session }) => {
+            bail!("sources.mocap replays {}: use `stretchcap replay`", session.display())
+        }
+        Some(MocapSource::C3d { file }) => {
+            bail!("sources.mocap: importing C3D ({}) is not available yet", file.display())
+        }
+        None => None,
+    };
+    let clock = SystemClock::shared();
+    let dir = args.out.clone().unwrap_or_else(|| {
+        let secs = clock.origin_wall().0 / 1_000_000_000;
+        config.session.output_dir.join(format!("{}-{secs}", config.session.name))
+    });
+    let anchors = Anchors { wall_origin_ns: clock.origin_wall().0, monotonic_start_ns: clock.now().0 };
+    let mut resolved = config.to_json();
+    resolved["layout_toml"] = serde_json::Value::String(text);
+    let session = Session::create(&dir, resolved, anchors, config.flush)
+        .with_context(|| format!("creating {}", dir.display()))?;
+    let spec = GraphSpec {
+        readout: Readout::for_layout(&layout),
+        ne555: Ne555::default(),
+        rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, 2.8, 0.2)).collect(),
+        mocap: natnet.is_some(),
+        natnet: NatNetVersion { major: 4, minor: 1 },
+        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
+        sync_wait_ns: 500_000_000,
+        sync_margin_ns: 100_000_000,
+        record_raw: true,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let status = rt.block_on(async {
+        let graph = AcquisitionGraph::spawn(Spawner::new(config.clone(), clock.clone()), &session, spec).await;
+        let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+        let serial = tokio::spawn(run_serial_source(
+            SerialSourceConfig::new(&port, baud),
+            graph.serial_input(),
+            graph.port_events(),
+            clock.clone(),
+            stop_rx.clone(),
+        ));
+        let mocap = match (natnet, graph.datagram_input(), graph.server_input()) {
+            (Some(cfg), Some(d), Some(s)) => Some(tokio::spawn(run_natnet_source(cfg, d, s, clock.clone(), stop_rx))),
+            _ => None,
+        };
+        let start = clock.now().0;
+        let until = args.duration.map(|s| start + (s.max(0.0) * 1e9) as u64);
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        loop {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => break,
+                _ = tick.tick() => {
+                    let now = clock.now().0;
+                    let stages: Vec<String> = graph.spawner().registry().snapshot().iter()
+                        .map(|(name, s)| format!("{name}: {:?}/{}", s.state, s.epoch)).collect();
+                    eprint!("\rrecording {:.0} s | {} | events {}   ", (now - start) as f64 * 1e-9, stages.join(" "), graph.spawner().events().emitted());
+                    let _ = std::io::stderr().flush();
+                    if until.is_some_and(|u| now >= u) {
+                        break;
+                    }
+                }
+            }
+        }
+        eprintln!();
+        let _ = stop_tx.send(true);
+        let _ = serial.await;
+        if let Some(m) = mocap {
+            let _ = m.await;
+        }
+        graph.shutdown().await
+    });
+    session.close(status).context("closing the session")?;
+    drop(session);
+    let summary = stretchcap_sessions::inspect(&dir)?;
+    println!("{}", dir.display());
+    for s in &summary.streams {
+        println!("  {:<20} {:>9} rows", s.name, s.rows);
+    }
+    Ok(())
+}
