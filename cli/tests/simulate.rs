@@ -194,3 +194,43 @@ fn replaying_a_simulated_session_recovers_the_truth() {
     assert!(n > 300, "{n} synchronized marker samples");
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
 }
+
+/// UDP loss, duplicates and reordering: duplicates are dropped and counted, every other
+/// frame is kept, and the rounds still synchronize.
+#[test]
+fn udp_faults_are_absorbed_and_counted() {
+    use stretchcap_schemas::streams::{EventKind, MocapFrame, PipelineEvent, SyncQuality, SyncedFrame, TruthFault};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = stretchcap(&[
+        "simulate",
+        "--scenario",
+        "forearm",
+        "--duration",
+        "8",
+        "--udp-loss",
+        "0.03",
+        "--udp-duplicate",
+        "0.03",
+        "--udp-reorder",
+        "0.03",
+        "--no-c3d",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let faults = StreamReader::<TruthFault>::open(&out).unwrap().read_all().unwrap();
+    let count = |k: &str| faults.iter().filter(|f| f.kind == k).count();
+    let (lost, dup, late) = (count("udp_lost"), count("udp_duplicated"), count("udp_reordered"));
+    assert!(lost > 10 && dup > 10 && late > 10, "{lost} {dup} {late}");
+    let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
+    assert_eq!(frames.len(), 8 * 240 - lost, "every frame not lost is kept once");
+    let numbers: std::collections::HashSet<u64> = frames.iter().map(|f| f.frame.0).collect();
+    assert_eq!(numbers.len(), frames.len(), "no duplicate survives");
+    let events = StreamReader::<PipelineEvent>::open(&out).unwrap().read_all().unwrap();
+    let dropped = events.iter().filter(|e| e.kind == EventKind::Drop && e.detail.contains("duplicate")).count();
+    assert_eq!(dropped, dup, "each duplicate is a counted drop event");
+    let synced = StreamReader::<SyncedFrame>::open(&out).unwrap().read_all().unwrap();
+    let good = synced.iter().filter(|f| f.quality == SyncQuality::Good).count();
+    assert!(good * 2 > synced.len(), "{good} of {} rounds good", synced.len());
+}

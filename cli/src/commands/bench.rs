@@ -38,6 +38,16 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// The highest rate the acquisition graph records with zero loss (a simulated take
+    /// replayed at full speed through board, mocap-ingest, synchronizer and recorders).
+    Acquisition {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 60.0)]
+        seconds: f64,
+    },
     /// Simulated seconds per wall second for each scenario, bare and recorded to a session.
     Sim {
         /// Scenarios (default: every shipped one).
@@ -56,6 +66,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Store { rows, markers, dir } => store(rows, markers, dir),
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => sensor(&layouts, sigma_pf, rounds, seed),
+        BenchCommand::Acquisition { scenario, seconds } => crate::commands::bench_acq::run(&scenario, seconds),
         BenchCommand::Sim { scenarios, seconds, seed } => crate::commands::bench_sim::run(&scenarios, seconds, seed),
     }
 }

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_acq;
 pub mod bench_sim;
 pub mod config;
 pub mod inspect;
