@@ -23,7 +23,10 @@ fn arg(name: &str) -> Option<String> {
     args.iter().position(|a| a == name).and_then(|i| args.get(i + 1).cloned())
 }
 
-fn corpus() -> Result<(Vec<Vec<u8>>, Vec<Vec<u8>>), String> {
+/// Valid packets to start from: board frames and NatNet datagrams.
+type Corpus = (Vec<Vec<u8>>, Vec<Vec<u8>>);
+
+fn corpus() -> Result<Corpus, String> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
     let scenario = std::fs::read_to_string(root.join("scenarios/wrist.toml")).map_err(|e| e.to_string())?;
     let spec: ScenarioSpec = toml::from_str(&scenario).map_err(|e| e.to_string())?;
