@@ -37,6 +37,6 @@ pub use error::SpineError;
 pub use events::EventSink;
 pub use messages::{CloseStream, Drain, Rows};
 pub use recorder::{Recorder, RecorderArgs};
-pub use stage::{StageContext, StageRegistry, StageState, StageStatus, restart_in_place};
+pub use stage::{StageContext, StageRegistry, StageState, StageStatus, restart_in_place, resume_after_panic};
 pub use stretchcap_schemas::{Clock, ManualClock, SharedClock, SystemClock};
 pub use supervisor::{SessionSupervisor, Spawner, SupervisorArgs};

@@ -196,3 +196,17 @@ pub async fn restart_in_place<A: Actor>(
     *state = A::on_start(args, strong).await?;
     Ok(ControlFlow::Continue(()))
 }
+
+/// Resumes a stage after a panic with the state it has, for stages whose state stays
+/// consistent when a handler panics (queues only appended to and popped from): nothing held
+/// inside the stage is lost, which a rebuild by [`restart_in_place`] would drop. Records the
+/// panic and a restart epoch; past the restart limit the stage stops for good.
+pub fn resume_after_panic(stage: &StageContext, err: PanicError) -> ControlFlow<ActorStopReason> {
+    tracing::error!(stage = stage.name(), error = %err, "stage panicked; resuming with its state");
+    stage.emit(EventKind::Error, 1, format!("panicked: {err}"));
+    if !stage.allow_restart() {
+        return ControlFlow::Break(ActorStopReason::Panicked(err));
+    }
+    stage.begin_epoch();
+    ControlFlow::Continue(())
+}

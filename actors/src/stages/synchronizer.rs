@@ -24,7 +24,7 @@ use stretchcap_schemas::streams::{
     BoardReading, CellFrame, ClockEstimate, MocapFrame, SyncQuality, SyncedFrame, SyncedMarker,
 };
 
-use crate::{Drain, Edge, Rows, StageContext, restart_in_place};
+use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
 
 /// Where the synchronizer sends what it makes.
 #[derive(Clone, Debug)]
@@ -90,12 +90,12 @@ impl Actor for Synchronizer {
 
     async fn on_panic(
         &mut self,
-        actor_ref: WeakActorRef<Self>,
+        _: WeakActorRef<Self>,
         err: PanicError,
     ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        let args = self.args.clone();
-        let stage = self.args.stage.clone();
-        restart_in_place(self, args, &stage, actor_ref, err).await
+        // Its queues are only appended to and popped from, so they are consistent after a
+        // panic: resume with them rather than rebuild, and no pending round is lost.
+        Ok(resume_after_panic(&self.args.stage, err))
     }
 
     async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
@@ -256,5 +256,19 @@ impl Message<Drain> for Synchronizer {
 
     async fn handle(&mut self, _: Drain, _: &mut Context<Self, ()>) {
         self.try_emit(true).await;
+    }
+}
+
+/// A fault fixture: makes the synchronizer panic once while handling it (tests check that
+/// it resumes and loses nothing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InjectPanic;
+
+impl Message<InjectPanic> for Synchronizer {
+    type Reply = ();
+
+    #[allow(clippy::panic)] // the fixture's whole point
+    async fn handle(&mut self, _: InjectPanic, _: &mut Context<Self, ()>) {
+        panic!("injected fault");
     }
 }
