@@ -3,6 +3,7 @@
 //! a recorded raw stream feed it alike.
 
 pub mod board;
+pub mod c3d_source;
 pub mod mocap;
 pub mod natnet_source;
 pub mod replay_source;

@@ -1,0 +1,101 @@
+//! Mocap data captured elsewhere, from a C3D file (read with c3dio), as `mocap_frames` rows.
+//!
+//! A point is seen in a frame when its residual is not negative (the C3D mark for an
+//! invalid point). Every run of frames in which a column is seen becomes one track, as a
+//! mocap system reports a marker that reappears under a new id; a file's labels are kept
+//! per track id in the returned label list. Units follow `POINT:UNITS` (`mm`, `cm`, `m`).
+//! The host timeline is the file's: frame `i` at `i / rate`.
+
+use std::path::Path;
+
+use stretchcap_schemas::streams::{MocapFrame, MocapMarker};
+use stretchcap_schemas::{FrameIndex, HostTimeNs};
+
+/// Why a C3D file could not be imported.
+#[derive(Debug, thiserror::Error)]
+pub enum C3dImportError {
+    /// c3dio could not parse it.
+    #[error("{file}: not a readable C3D file: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// c3dio's reason.
+        message: String,
+    },
+    /// A value the import cannot use.
+    #[error("{file}: {message}")]
+    Value {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// An imported take.
+#[derive(Clone, Debug, PartialEq)]
+pub struct C3dTake {
+    /// One row per frame.
+    pub frames: Vec<MocapFrame>,
+    /// For track id `k` (from 1), the label of the column it came from: `labels[k - 1]`.
+    pub track_labels: Vec<String>,
+    /// The frame rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// Reads `path`.
+pub fn import_c3d(path: &Path) -> Result<C3dTake, C3dImportError> {
+    let file = path.display().to_string();
+    let c3d = c3dio::C3d::load_path(path.to_path_buf())
+        .map_err(|e| C3dImportError::Parse { file: file.clone(), message: format!("{e:?}") })?;
+    let p = &c3d.points;
+    let rate = f64::from(p.frame_rate);
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(C3dImportError::Value { file, message: format!("POINT:RATE is {rate}, not a frame rate") });
+    }
+    let units: String = p.units.iter().collect::<String>().trim().to_lowercase();
+    let to_mm = match units.as_str() {
+        "mm" | "" => 1.0,
+        "cm" => 10.0,
+        "m" => 1000.0,
+        other => {
+            return Err(C3dImportError::Value { file, message: format!("POINT:UNITS {other:?} is not mm, cm or m") });
+        }
+    };
+    let (rows, cols) = (p.rows(), p.cols());
+    let mut current: Vec<Option<i32>> = vec![None; cols];
+    let mut labels = Vec::new();
+    let mut frames = Vec::with_capacity(rows);
+    for f in 0..rows {
+        let t_s = (f64::from(p.first_frame.max(1)) - 1.0 + f as f64) / rate;
+        let mut markers = Vec::new();
+        for (c, track) in current.iter_mut().enumerate() {
+            let point = &p[(f, c)];
+            let seen = point.residual >= 0.0 && point.point.iter().all(|v| v.is_finite());
+            if !seen {
+                *track = None;
+                continue;
+            }
+            let id = *track.get_or_insert_with(|| {
+                labels.push(p.labels.get(c).cloned().unwrap_or_else(|| format!("column {c}")).trim().to_string());
+                labels.len() as i32
+            });
+            markers.push(MocapMarker {
+                track_id: id,
+                x_mm: point.point[0] * to_mm as f32,
+                y_mm: point.point[1] * to_mm as f32,
+                z_mm: point.point[2] * to_mm as f32,
+                residual_mm: point.residual,
+                labeled: true,
+            });
+        }
+        frames.push(MocapFrame {
+            frame: FrameIndex(f as u64),
+            mocap_time_s: t_s,
+            transmit_time_s: t_s,
+            host_time_ns: HostTimeNs((f as f64 * 1e9 / rate).round() as u64),
+            markers,
+        });
+    }
+    Ok(C3dTake { frames, track_labels: labels, rate_hz: rate })
+}
