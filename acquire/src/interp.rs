@@ -50,11 +50,6 @@ impl TrackBuffer {
         self.frames.back().map(|f| f.0)
     }
 
-    /// The oldest frame's time.
-    pub fn oldest_ns(&self) -> Option<u64> {
-        self.frames.front().map(|f| f.0)
-    }
-
     /// The markers at `t_ns`, or `None` when no two frames close enough enclose it.
     pub fn sample(&self, t_ns: u64) -> Option<Interpolated> {
         let i = self.frames.partition_point(|f| f.0 <= t_ns);

@@ -112,11 +112,6 @@ impl RoundAssembler {
         self.stats
     }
 
-    /// The current epoch (`None` before the first frame).
-    pub fn epoch(&self) -> Option<u32> {
-        self.epoch
-    }
-
     /// Takes one decoded frame that arrived at host time `host_ns`.
     pub fn push(&mut self, frame: &BoardFrame, host_ns: u64) -> Vec<RoundOutput> {
         let mut out = Vec::new();

@@ -5,12 +5,12 @@
 use std::sync::Arc;
 
 use kameo::actor::ActorRef;
-use stretchcap_protocol::natnet::NatNetVersion;
+use stretchcap_protocol::natnet::{self, NatNetVersion};
 use stretchcap_schemas::streams::{
     BoardReading, CellFrame, ClockEstimate, MocapFrame, RawDatagram, RawSerialChunk, SyncedFrame,
 };
-use stretchcap_sensor::Readout;
-use stretchcap_sensor::physics::Ne555;
+use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
+use stretchcap_sensor::{Layout, Readout};
 use stretchcap_sessions::Session;
 
 use crate::Edge;
@@ -41,6 +41,31 @@ pub struct GraphSpec {
     pub sync_margin_ns: u64,
     /// Whether to record the raw streams (not when they are in the session already).
     pub record_raw: bool,
+}
+
+impl GraphSpec {
+    /// The graph for a recorded or simulated take of `layout` (ε_r and dielectric thickness
+    /// give the rest capacitances), as `replay` runs it: a mocap, raw streams recorded,
+    /// never giving up on a stalled mocap (the take's end flushes every round).
+    pub fn replay(
+        layout: &Layout,
+        ne555: Ne555,
+        epsilon_r: f64,
+        dielectric_mm: f64,
+        natnet: NatNetVersion,
+    ) -> GraphSpec {
+        GraphSpec {
+            readout: Readout::for_layout(layout),
+            ne555,
+            rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, epsilon_r, dielectric_mm)).collect(),
+            mocap: true,
+            natnet,
+            clock_frequency: natnet::DEFAULT_CLOCK_FREQUENCY_HZ,
+            sync_wait_ns: u64::MAX,
+            sync_margin_ns: 100_000_000,
+            record_raw: true,
+        }
+    }
 }
 
 /// The running graph.

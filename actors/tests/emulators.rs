@@ -87,7 +87,7 @@ async fn the_mocap_emulator_answers_nat_connect_and_streams_frames_over_udp() {
     let client = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
     client.send_to(&natnet::encode_connect("test", [4, 1, 0, 0]), command).await.unwrap();
     let receiver = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
-    let keep_alive: Vec<u8> = [10u16.to_le_bytes(), 0u16.to_le_bytes()].concat();
+    let keep_alive = natnet::encode_keepalive();
     receiver.send_to(&keep_alive, data).await.unwrap();
     let events = spawn_world(w, natnet_event, 256).unwrap();
     let serve = tokio::spawn(server.run(events, Pacer::start(Pace::RealTime(4.0), start)));

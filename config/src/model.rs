@@ -164,6 +164,17 @@ impl Default for StageConfig {
 }
 
 impl SessionConfig {
+    /// A configuration with only a name and an output folder, every other section at its
+    /// defaults (what `replay` and `simulate` run their graph under).
+    pub fn new(name: &str, output_dir: &std::path::Path) -> SessionConfig {
+        SessionConfig {
+            session: SessionSection { name: name.into(), output_dir: output_dir.to_path_buf(), layout: None },
+            flush: Default::default(),
+            sources: Sources::default(),
+            stages: BTreeMap::new(),
+        }
+    }
+
     /// The settings of stage `name` (its section, or the defaults).
     pub fn stage(&self, name: &str) -> StageConfig {
         self.stages.get(name).copied().unwrap_or_default()

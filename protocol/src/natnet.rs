@@ -22,6 +22,13 @@ pub const NAT_CONNECT: u16 = 0;
 pub const NAT_SERVERINFO: u16 = 1;
 /// `NAT_FRAMEOFDATA`: one frame of mocap data.
 pub const NAT_FRAMEOFDATA: u16 = 7;
+/// `NAT_KEEPALIVE`: a unicast client telling the server where to send frames.
+pub const NAT_KEEPALIVE: u16 = 10;
+/// Marker params bit: the marker is not part of a labeled model.
+pub const MARKER_UNLABELED: i16 = 0x10;
+/// Ticks per second of the host-tick stamps when no SERVERINFO said otherwise (Motive
+/// reports Windows' performance-counter frequency, usually 10 MHz).
+pub const DEFAULT_CLOCK_FREQUENCY_HZ: u64 = 10_000_000;
 /// Length of the fixed name field in sender info.
 pub const NAME_LEN: usize = 256;
 
@@ -371,6 +378,11 @@ pub fn encode_server_info(s: &ServerInfo) -> Vec<u8> {
     w.buf.push(u8::from(s.multicast));
     w.buf.extend_from_slice(&s.multicast_group);
     with_header(NAT_SERVERINFO, w.buf)
+}
+
+/// Encodes a NAT_KEEPALIVE message (no payload).
+pub fn encode_keepalive() -> Vec<u8> {
+    with_header(NAT_KEEPALIVE, Vec::new())
 }
 
 /// Encodes a NAT_CONNECT request from a client called `name` speaking `natnet`.

@@ -329,7 +329,12 @@ impl SensorMesh {
     /// Each cell's capacitance ratio `C/C0` when the mesh is deformed to `positions`, from
     /// its triangles' rest and current areas (paper eq. 7).
     pub fn cell_capacitance_ratios(&self, positions: &[[f64; 3]]) -> Vec<f64> {
-        let rest = self.areas_3d(&self.rest);
+        self.cell_capacitance_ratios_from(&self.areas_3d(&self.rest), positions)
+    }
+
+    /// [`SensorMesh::cell_capacitance_ratios`] with the rest areas (`areas_3d(&self.rest)`)
+    /// computed once by the caller, for callers that evaluate many shapes.
+    pub fn cell_capacitance_ratios_from(&self, rest: &[f64], positions: &[[f64; 3]]) -> Vec<f64> {
         let now = self.areas_3d(positions);
         self.cell_triangles
             .iter()

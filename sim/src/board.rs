@@ -115,6 +115,11 @@ impl BoardEmulator {
         &self.readout
     }
 
+    /// Reading steps in a round (the parasitic reading not counted).
+    pub fn steps_per_round(&self) -> usize {
+        self.steps.len()
+    }
+
     /// The round in progress and the step that comes next.
     pub fn position(&self) -> (u32, usize) {
         (self.round, self.step)

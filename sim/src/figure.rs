@@ -25,10 +25,11 @@ pub fn scenario_figure(scenario: &Scenario, step_s: f64) -> String {
     let mut series: Vec<Vec<f64>> = vec![Vec::with_capacity(n + 1); mesh.cell_triangles.len()];
     let mut drive: Vec<f64> = Vec::with_capacity(n + 1);
     let (mut best_t, mut best) = (0.0, -1.0);
+    let rest = mesh.areas_3d(&mesh.rest);
     for k in 0..=n {
         let t = k as f64 * step_s;
         let pose = scenario.pose(t);
-        let r = mesh.cell_capacitance_ratios(&pose.vertices);
+        let r = mesh.cell_capacitance_ratios_from(&rest, &pose.vertices);
         let spread: f64 = r.iter().map(|x| (x - 1.0).abs()).sum();
         if spread > best {
             (best, best_t) = (spread, t);

@@ -13,7 +13,7 @@ use std::f64::consts::TAU;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp, StandardNormal};
-use stretchcap_protocol::natnet::{FrameOfData, LabeledMarker};
+use stretchcap_protocol::natnet::{self, FrameOfData, LabeledMarker};
 use stretchcap_sensor::SensorMesh;
 
 use crate::device_clock::DeviceClock;
@@ -21,16 +21,12 @@ use crate::geom::{V3, add, cross, dot, norm, normalize, scale, sub};
 use crate::scenario::Pose;
 use crate::scenario::spec::MocapSpec;
 
-/// The tick rate of the host-tick stamps in a frame (Motive reports its performance-counter
-/// frequency in SERVERINFO; 10 MHz is Windows' usual value).
-pub const CLOCK_FREQUENCY_HZ: u64 = 10_000_000;
+/// The tick rate of the emulated host-tick stamps, announced in SERVERINFO.
+pub const CLOCK_FREQUENCY_HZ: u64 = natnet::DEFAULT_CLOCK_FREQUENCY_HZ;
 
 /// Time from the cameras' mid-exposure to the server's transmit of the frame, ns (camera
 /// readout 1.5 ms, then reconstruction).
 pub const PROCESSING_NS: u64 = 3_000_000;
-
-/// NatNet marker params: the marker is unlabeled (not part of a model).
-pub const PARAM_UNLABELED: i16 = 0x10;
 
 /// A stretch of frames during which one track id followed one physical marker (or a ghost).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -345,7 +341,7 @@ impl MocapEmulator {
                     id: o.track_id,
                     position: m(o.position_mm),
                     size: 0.0095,
-                    params: PARAM_UNLABELED,
+                    params: natnet::MARKER_UNLABELED,
                     residual: self.spec.noise_mm as f32,
                 })
                 .collect(),

@@ -34,11 +34,6 @@ impl SmoothSignal {
         SmoothSignal { keys }
     }
 
-    /// A signal that is `value` at all times.
-    pub fn constant(value: f64) -> Self {
-        SmoothSignal { keys: vec![(0.0, value)] }
-    }
-
     /// The signal at time `t_s` (held at its last keyframe past the end).
     pub fn value(&self, t_s: f64) -> f64 {
         let i = self.keys.partition_point(|k| k.0 <= t_s);

@@ -272,17 +272,7 @@ impl World {
     }
 
     fn ratios(&self, pose: &Pose) -> Vec<f64> {
-        let now = self.scenario.mesh.areas_3d(&pose.vertices);
-        self.scenario
-            .mesh
-            .cell_triangles
-            .iter()
-            .map(|tris| {
-                let r: Vec<f64> = tris.iter().map(|&t| self.rest_areas[t as usize]).collect();
-                let a: Vec<f64> = tris.iter().map(|&t| now[t as usize]).collect();
-                stretchcap_sensor::physics::capacitance_ratio_elements(&r, &a)
-            })
-            .collect()
+        self.scenario.mesh.cell_capacitance_ratios_from(&self.rest_areas, &pose.vertices)
     }
 
     fn snapshot_at(&self, ns: u64) -> Option<&Snapshot> {
@@ -311,11 +301,11 @@ impl World {
             if late {
                 self.push(WorldEvent::Fault { host_time_ns: arrival, kind: FaultKind::UdpReordered });
             }
-            self.push(WorldEvent::Natnet { host_time_ns: at, bytes: bytes.clone(), frame_number });
             if dup {
                 self.push(WorldEvent::Fault { host_time_ns: at, kind: FaultKind::UdpDuplicated });
-                self.push(WorldEvent::Natnet { host_time_ns: at + 50_000, bytes, frame_number });
+                self.push(WorldEvent::Natnet { host_time_ns: at + 50_000, bytes: bytes.clone(), frame_number });
             }
+            self.push(WorldEvent::Natnet { host_time_ns: at, bytes, frame_number });
         }
         let markers_local = self.scenario.marker_vertices.iter().map(|&v| pose.vertices[v as usize]).collect();
         self.history.push_back(Snapshot { t_ns: exposure, ratios, vertices: pose.vertices, drive: pose.drive.clone() });
@@ -353,9 +343,7 @@ impl World {
         let end = emitted.host_time_ns;
         let round_done = match emitted.frame.kind {
             FrameKind::Parasitic => true,
-            FrameKind::Reading => {
-                !self.params.board.parasitic_reading && step + 1 == self.board.readout().steps().len()
-            }
+            FrameKind::Reading => !self.params.board.parasitic_reading && step + 1 == self.board.steps_per_round(),
             FrameKind::Boot => false,
         };
         let (round, kind) = (emitted.frame.round, emitted.frame.kind);

@@ -12,9 +12,6 @@ use tokio::sync::mpsc;
 
 use crate::emulators::pace::Pacer;
 
-/// NatNet's keep-alive message id, which unicast clients send to the data port.
-pub const NAT_KEEPALIVE: u16 = 10;
-
 /// What the server did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct NatNetServerStats {
@@ -94,7 +91,7 @@ impl NatNetServer {
     fn learn(&mut self, from: SocketAddr, datagram: &[u8], stats: &mut NatNetServerStats) -> bool {
         let id = datagram.get(..2).map(|b| u16::from_le_bytes([b[0], b[1]]));
         let known = matches!(natnet::decode_packet(datagram, self.info.version()), Ok(Packet::Connect))
-            || id == Some(NAT_KEEPALIVE);
+            || id == Some(natnet::NAT_KEEPALIVE);
         if !known {
             stats.bad_requests += 1;
         } else if !self.destinations.contains(&from) {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use stretchcap_schemas::streams::{
     RawDatagram, RawSerialChunk, TruthClock, TruthFault, TruthMocapFrame, TruthRound, TruthTrack,
 };
-use stretchcap_schemas::{FrameIndex, HostTimeNs, StreamRecord};
+use stretchcap_schemas::{FrameIndex, HostTimeNs};
 use stretchcap_sessions::{Session, SessionError, StreamWriter};
 use stretchcap_sim::mocap::TrackSegment;
 use stretchcap_sim::{DeviceClock, FaultKind, World, WorldEvent};
@@ -204,17 +204,4 @@ pub fn record_world(
     w.clocks.close()?;
     w.faults.close()?;
     Ok(summary)
-}
-
-/// The streams a simulated session holds, for documentation and checks.
-pub fn simulated_streams() -> [&'static str; 7] {
-    [
-        RawSerialChunk::STREAM,
-        RawDatagram::STREAM,
-        TruthRound::STREAM,
-        TruthMocapFrame::STREAM,
-        TruthTrack::STREAM,
-        TruthClock::STREAM,
-        TruthFault::STREAM,
-    ]
 }

@@ -15,9 +15,6 @@ use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
 use crate::{Drain, Edge, Rows, StageContext, restart_in_place};
 
-/// NatNet marker params bit: the marker is not part of a labeled model.
-const UNLABELED: i16 = 0x10;
-
 /// A datagram from the mocap server (or replayed from `raw_natnet`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Datagram {
@@ -106,7 +103,7 @@ pub fn mocap_frame(f: &FrameOfData, clock_frequency: u64, host_time_ns: HostTime
                 y_mm: m.position[1] * 1e3,
                 z_mm: m.position[2] * 1e3,
                 residual_mm: m.residual,
-                labeled: m.params & UNLABELED == 0,
+                labeled: m.params & natnet::MARKER_UNLABELED == 0,
             })
             .collect(),
     }

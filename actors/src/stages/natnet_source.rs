@@ -13,9 +13,6 @@ use tokio::sync::watch;
 use crate::Edge;
 use crate::stages::mocap::{Datagram, ServerAnnounced};
 
-/// NatNet's keep-alive message: id 10, no payload.
-const KEEPALIVE: [u8; 4] = [10, 0, 0, 0];
-
 /// Where the client connects.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NatNetSourceConfig {
@@ -37,6 +34,7 @@ pub async fn run_natnet_source(
 ) -> std::io::Result<()> {
     let socket = UdpSocket::bind(config.bind).await?;
     let connect = natnet::encode_connect("stretchcap", [config.version.major, config.version.minor, 0, 0]);
+    let keepalive_msg = natnet::encode_keepalive();
     let mut buf = vec![0u8; 65_536];
     let mut server_data: Option<SocketAddr> = None;
     let mut retry = tokio::time::interval(Duration::from_millis(500));
@@ -49,7 +47,7 @@ pub async fn run_natnet_source(
             }
             _ = keepalive.tick(), if server_data.is_some() => {
                 if let Some(to) = server_data {
-                    let _ = socket.send_to(&KEEPALIVE, to).await;
+                    let _ = socket.send_to(&keepalive_msg, to).await;
                 }
             }
             r = socket.recv_from(&mut buf) => {
@@ -60,7 +58,7 @@ pub async fn run_natnet_source(
                     if let Ok(Packet::ServerInfo(info)) = natnet::decode_packet(&buf[..n], config.version) {
                         let data = SocketAddr::new(from.ip(), info.data_port);
                         server_data = Some(data);
-                        let _ = socket.send_to(&KEEPALIVE, data).await;
+                        let _ = socket.send_to(&keepalive_msg, data).await;
                         let _ = announced.send(ServerAnnounced(info)).await;
                     }
                     continue;

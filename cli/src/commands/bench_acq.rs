@@ -12,8 +12,6 @@ use stretchcap_actors::emulators::shipped::load_scenario;
 use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
 use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_sensor::Readout;
-use stretchcap_sensor::physics::plate_capacitance_pf;
 use stretchcap_sessions::{Anchors, FlushPolicy, Session};
 use stretchcap_sim::{Scenario, World, WorldParams};
 
@@ -32,8 +30,7 @@ pub fn run(scenario: &str, seconds: f64) -> anyhow::Result<()> {
     source.close(serde_json::json!({}))?;
     let (serial, datagrams) = read_raw(source.dir())?;
     let (chunks, packets) = (serial.len() as u64, datagrams.len() as u64);
-    let text = format!("[session]\nname = \"bench\"\noutput_dir = {:?}\n", dir.path().display().to_string());
-    let config = Arc::new(stretchcap_config::parse_str(&text, std::path::Path::new("<bench>"))?);
+    let config = Arc::new(stretchcap_config::SessionConfig::new("bench", dir.path()));
     let out = Session::create(
         &dir.path().join("out"),
         serde_json::json!({}),
@@ -41,22 +38,8 @@ pub fn run(scenario: &str, seconds: f64) -> anyhow::Result<()> {
         config.flush,
     )?;
     let sensor = &l.spec.sensor;
-    let spec = GraphSpec {
-        readout: Readout::for_layout(&l.layout),
-        ne555: WorldParams::default().board.ne555,
-        rest_pf: l
-            .layout
-            .cells
-            .iter()
-            .map(|c| plate_capacitance_pf(c.area_mm2, sensor.epsilon_r, sensor.dielectric_mm))
-            .collect(),
-        mocap: true,
-        natnet: WorldParams::default().natnet,
-        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
-        sync_wait_ns: u64::MAX,
-        sync_margin_ns: 100_000_000,
-        record_raw: true,
-    };
+    let params = WorldParams::default();
+    let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let t0 = Instant::now();
     let stats = rt.block_on(async {

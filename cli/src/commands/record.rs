@@ -14,8 +14,8 @@ use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_so
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_config::{BoardSource, MocapSource};
 use stretchcap_protocol::natnet::NatNetVersion;
-use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
-use stretchcap_sensor::{Layout, Readout};
+use stretchcap_sensor::Layout;
+use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Session};
 
 /// Arguments of `record`.
@@ -76,16 +76,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     resolved["layout_toml"] = serde_json::Value::String(text);
     let session = Session::create(&dir, resolved, anchors, config.flush)
         .with_context(|| format!("creating {}", dir.display()))?;
+    // The sensor's ε_r and dielectric thickness are the simulator's defaults (docs/simulator.md).
     let spec = GraphSpec {
-        readout: Readout::for_layout(&layout),
-        ne555: Ne555::default(),
-        rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, 2.8, 0.2)).collect(),
         mocap: natnet.is_some(),
-        natnet: NatNetVersion { major: 4, minor: 1 },
-        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
         sync_wait_ns: 500_000_000,
-        sync_margin_ns: 100_000_000,
-        record_raw: true,
+        ..GraphSpec::replay(&layout, Ne555::default(), 2.8, 0.2, NatNetVersion { major: 4, minor: 1 })
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let status = rt.block_on(async {

@@ -10,8 +10,8 @@ use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_protocol::natnet::NatNetVersion;
-use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
-use stretchcap_sensor::{Layout, Readout};
+use stretchcap_sensor::Layout;
+use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Manifest, Session};
 
 /// Arguments of `replay`.
@@ -75,21 +75,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if serial.is_empty() {
         bail!("{} has no raw_serial rows to replay", args.session.display());
     }
-    let spec = GraphSpec {
-        readout: Readout::for_layout(&layout),
-        ne555,
-        rest_pf: layout.cells.iter().map(|cell| plate_capacitance_pf(cell.area_mm2, eps, d)).collect(),
-        mocap: !datagrams.is_empty(),
-        natnet,
-        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
-        // A replay never gives up on the mocap: its end flushes every round, so the output
-        // does not depend on how fast each stage ran.
-        sync_wait_ns: u64::MAX,
-        sync_margin_ns: 100_000_000,
-        record_raw: true,
-    };
-    let text = format!("[session]\nname = \"replay\"\noutput_dir = {:?}\n", args.out.display().to_string());
-    let config = Arc::new(stretchcap_config::parse_str(&text, Path::new("<replay>"))?);
+    let mut spec = GraphSpec::replay(&layout, ne555, eps, d, natnet);
+    spec.mocap = !datagrams.is_empty();
+    let config = Arc::new(stretchcap_config::SessionConfig::new("replay", &args.out));
     let record = serde_json::json!({
         "kind": "replay",
         "source": args.session.display().to_string(),

@@ -14,8 +14,6 @@ use stretchcap_actors::emulators::pace::Pace;
 use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_actors::stages::replay_source::{ReplayStats, read_raw, replay_raw};
 use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_sensor::Readout;
-use stretchcap_sensor::physics::plate_capacitance_pf;
 use stretchcap_sim::WorldEvent;
 
 use crate::commands::sim_args::WorldArgs;
@@ -115,24 +113,17 @@ fn derive(
 ) -> anyhow::Result<(ReplayStats, serde_json::Value)> {
     let sensor = &built.scenario.spec.sensor;
     let spec = GraphSpec {
-        readout: Readout::for_layout(&built.layout),
-        ne555: built.params.board.ne555,
-        rest_pf: built
-            .layout
-            .cells
-            .iter()
-            .map(|c| plate_capacitance_pf(c.area_mm2, sensor.epsilon_r, sensor.dielectric_mm))
-            .collect(),
-        mocap: true,
-        natnet: built.params.natnet,
-        clock_frequency: stretchcap_sim::mocap::CLOCK_FREQUENCY_HZ,
-        sync_wait_ns: u64::MAX,
-        sync_margin_ns: 100_000_000,
         record_raw: false,
+        ..GraphSpec::replay(
+            &built.layout,
+            built.params.board.ne555,
+            sensor.epsilon_r,
+            sensor.dielectric_mm,
+            built.params.natnet,
+        )
     };
     let (serial, datagrams) = read_raw(session.dir())?;
-    let text = "[session]\nname = \"simulate\"\noutput_dir = \".\"\n";
-    let config = Arc::new(stretchcap_config::parse_str(text, std::path::Path::new("<simulate>"))?);
+    let config = Arc::new(stretchcap_config::SessionConfig::new("simulate", session.dir()));
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     Ok(rt.block_on(async {
         let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), session, spec).await;
