@@ -8,6 +8,7 @@ use stretchcap_schemas::SharedClock;
 use stretchcap_schemas::streams::{EventKind, PipelineEvent};
 
 use crate::messages::Rows;
+use crate::meters::Meters;
 
 /// Where pipeline events go: the `pipeline_events` recorder, once it is running.
 ///
@@ -26,6 +27,7 @@ struct Inner {
     early: Mutex<Vec<PipelineEvent>>,
     emitted: AtomicU64,
     lost: AtomicU64,
+    meters: Meters,
 }
 
 impl EventSink {
@@ -38,6 +40,7 @@ impl EventSink {
                 early: Mutex::new(Vec::new()),
                 emitted: AtomicU64::new(0),
                 lost: AtomicU64::new(0),
+                meters: Meters::default(),
             }),
         }
     }
@@ -45,6 +48,12 @@ impl EventSink {
     /// The clock events are stamped with.
     pub fn clock(&self) -> &SharedClock {
         &self.inner.clock
+    }
+
+    /// The session's live meters. Every event adds its count (at least 1) to the counter
+    /// `STAGE.KIND` (e.g. `board.drop`).
+    pub fn meters(&self) -> &Meters {
+        &self.inner.meters
     }
 
     /// Attaches the events recorder and delivers events held until now.
@@ -69,6 +78,7 @@ impl EventSink {
         };
         tracing::debug!(stage, ?kind, epoch, count, detail = %event.detail, "pipeline event");
         self.inner.emitted.fetch_add(1, Ordering::Relaxed);
+        self.inner.meters.add(&format!("{stage}.{}", kind.as_str()), count.max(1));
         if self.inner.target.get().is_some() {
             self.deliver(vec![event]);
         } else {

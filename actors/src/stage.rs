@@ -103,6 +103,11 @@ impl StageContext {
         &self.events
     }
 
+    /// The session's live meters.
+    pub fn meters(&self) -> &crate::Meters {
+        self.events.meters()
+    }
+
     /// The registry this stage reports to.
     pub fn registry(&self) -> &StageRegistry {
         &self.registry

@@ -1,13 +1,16 @@
 //! `stretchcap record` end to end: the board emulator on a pty and the mocap emulator on
-//! UDP loopback, each its own process, recorded through the real serial and UDP paths.
+//! UDP loopback, each its own process, recorded through the real serial and UDP paths and
+//! checked against the simulator's truth for the same world.
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use stretchcap_schemas::streams::{CellFrame, MocapFrame, SyncQuality, SyncedFrame};
-use stretchcap_sessions::StreamReader;
+use stretchcap_schemas::streams::{
+    CellFrame, ClockEstimate, MocapFrame, SyncQuality, SyncedFrame, TruthClock, TruthMocapFrame, TruthRound,
+};
+use stretchcap_sessions::{Manifest, StreamReader};
 
 fn free_udp_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
@@ -20,18 +23,8 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let link = dir.path().join("board-tty");
     let (command, data) = (free_udp_port(), free_udp_port());
     let mut board = Command::new(exe)
-        .args([
-            "sim",
-            "board",
-            "--scenario",
-            "wrist",
-            "--seed",
-            "3",
-            "--duration",
-            "9",
-            "--link",
-            link.to_str().unwrap(),
-        ])
+        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "9"])
+        .args(["--link", link.to_str().unwrap(), "--take", dir.path().join("board-take.json").to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -39,6 +32,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let mut mocap = Command::new(exe)
         .args(["sim", "mocap", "--scenario", "wrist", "--seed", "3", "--duration", "9"])
         .args(["--command", &format!("127.0.0.1:{command}"), "--data", &format!("127.0.0.1:{data}")])
+        .args(["--take", dir.path().join("mocap-take.json").to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -79,4 +73,90 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let good = synced.iter().filter(|f| f.quality == SyncQuality::Good).count();
     assert!(good >= 20, "{good} of {} synchronized frames good", synced.len());
     assert!(cells.iter().all(|c| c.cells_pf.len() == 92));
+    let status = String::from_utf8_lossy(&o.stderr);
+    assert!(status.contains("board ") && status.contains("Hz") && status.contains("offset board"), "{status}");
+
+    // The truth: the same world simulated, its host timeline placed on the recording's by
+    // the wall-clock instants both processes noted (see `sim board --take`).
+    let truth = dir.path().join("truth");
+    let s = Command::new(exe)
+        .args(["simulate", "--scenario", "wrist", "--seed", "3", "--duration", "9", "--no-c3d"])
+        .args(["--out", truth.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let recording_wall = Manifest::read(&out).unwrap().anchors.wall_origin_ns;
+    let to_world = |take: &str| {
+        let t: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(take)).unwrap()).unwrap();
+        let shift =
+            recording_wall - t["wall_ns_at_take_start"].as_i64().unwrap() + t["take_start_ns"].as_i64().unwrap();
+        move |host_ns: u64| (host_ns as i64 + shift) as f64
+    };
+    let (board_world, mocap_world) = (to_world("board-take.json"), to_world("mocap-take.json"));
+
+    // Cells: each complete round against the true round that ended when it arrived.
+    let rounds = StreamReader::<TruthRound>::open(&truth).unwrap().read_all().unwrap();
+    let (mut matched, mut worst) = (0, 0.0f64);
+    for c in cells.iter().filter(|c| c.complete) {
+        let w = board_world(c.host_time_ns.0);
+        let Some(t) = rounds.iter().min_by_key(|t| (t.end_host_ns.0 as f64 - w).abs() as u64) else { continue };
+        if (t.end_host_ns.0 as f64 - w).abs() > 20e6 {
+            continue;
+        }
+        let e = c.cells_pf.iter().zip(&t.seen_pf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        worst = worst.max(e);
+        matched += 1;
+    }
+    eprintln!("cells: {matched} of {} rounds matched the truth, worst cell {worst:.3} pF", cells.len());
+    assert!(matched * 10 >= cells.len() * 9, "{matched} of {} rounds matched", cells.len());
+    assert!(worst < 1.0, "worst cell error {worst} pF");
+
+    // Clock offsets: the estimated device time at the last estimate against the true clock.
+    let clocks = StreamReader::<ClockEstimate>::open(&out).unwrap().read_all().unwrap();
+    let true_clocks = StreamReader::<TruthClock>::open(&truth).unwrap().read_all().unwrap();
+    for (source, world) in [("board", &board_world as &dyn Fn(u64) -> f64), ("mocap", &mocap_world)] {
+        let last = clocks.iter().rev().find(|c| c.source == source).unwrap();
+        let tc = true_clocks.iter().find(|c| c.source == source).unwrap();
+        let true_us = tc.offset_us + world(last.host_time_ns.0) * 1e-3 * (1.0 + tc.drift_ppm * 1e-6);
+        let err_ms = (last.device_time_us - true_us) * 1e-3;
+        eprintln!("{source} clock: estimated device time off by {err_ms:.3} ms");
+        assert!(err_ms.abs() < 1.0, "{source} clock off by {err_ms} ms");
+    }
+
+    // Synchronized markers against the true markers at the same instant.
+    let truth_mocap = StreamReader::<TruthMocapFrame>::open(&truth).unwrap().read_all().unwrap();
+    let room = |f: &TruthMocapFrame, m: usize| -> [f64; 3] {
+        let (r, p) = (&f.limb_to_room, f.markers_mm[m].map(f64::from));
+        [0, 1, 2].map(|i| r[4 * i] * p[0] + r[4 * i + 1] * p[1] + r[4 * i + 2] * p[2] + r[4 * i + 3])
+    };
+    let (mut sum, mut n) = (0.0, 0usize);
+    for f in synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial) {
+        let t = board_world(f.host_time_ns.0);
+        let i = truth_mocap.partition_point(|m| (m.host_time_ns.0 as f64) <= t);
+        let (Some(a), Some(b)) = (i.checked_sub(1).and_then(|j| truth_mocap.get(j)), truth_mocap.get(i)) else {
+            continue;
+        };
+        let u = (t - a.host_time_ns.0 as f64) / (b.host_time_ns.0 - a.host_time_ns.0) as f64;
+        for s in &f.markers {
+            let best = (0..a.markers_mm.len())
+                .map(|m| {
+                    let (p, q) = (room(a, m), room(b, m));
+                    let x = [0, 1, 2].map(|k| p[k] + u * (q[k] - p[k]));
+                    ((x[0] - f64::from(s.x_mm)).powi(2)
+                        + (x[1] - f64::from(s.y_mm)).powi(2)
+                        + (x[2] - f64::from(s.z_mm)).powi(2))
+                    .sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            if best < 10.0 {
+                sum += best;
+                n += 1;
+            }
+        }
+    }
+    let mean = sum / n.max(1) as f64;
+    eprintln!("synchronized markers: mean {mean:.3} mm from the truth over {n} samples");
+    assert!(n > 300, "{n} synchronized marker samples");
+    assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
 }

@@ -111,6 +111,7 @@ impl BoardStage {
         if frames.is_empty() {
             return;
         }
+        self.args.stage.meters().add("board.rounds", frames.len() as u64);
         for edge in &self.args.out.cells {
             let _ = edge.send(Rows(frames.clone())).await;
         }

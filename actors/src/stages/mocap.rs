@@ -131,6 +131,7 @@ impl Message<Datagram> for MocapStage {
                     self.recent.pop_front();
                 }
                 let frame = mocap_frame(&f, self.args.clock_frequency, row.host_time_ns);
+                self.args.stage.meters().add("mocap.frames", 1);
                 for edge in &self.args.out.frames {
                     let _ = edge.send(Rows(vec![frame.clone()])).await;
                 }

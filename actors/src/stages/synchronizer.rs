@@ -184,11 +184,18 @@ impl Synchronizer {
             out.push(self.synced(c));
         }
         if !out.is_empty() {
+            let meters = self.args.stage.meters();
+            meters.add("sync.frames", out.len() as u64);
+            meters.add("sync.good", out.iter().filter(|f| f.quality == SyncQuality::Good).count() as u64);
             for e in &self.args.out.synced {
                 let _ = e.send(Rows(out.clone())).await;
             }
         }
         if !estimates.is_empty() {
+            for e in &estimates {
+                self.args.stage.meters().set(&format!("clock.{}.offset_ms", e.source), e.offset_ns * 1e-6);
+                self.args.stage.meters().set(&format!("clock.{}.drift_ppm", e.source), e.drift_ppm);
+            }
             let _ = self.args.out.clocks.send(Rows(estimates)).await;
         }
     }

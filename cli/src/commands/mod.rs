@@ -11,3 +11,4 @@ pub mod replay;
 pub mod sim;
 pub mod sim_args;
 pub mod simulate;
+pub mod status;

@@ -18,6 +18,8 @@ use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Session};
 
+use crate::commands::status::StatusLine;
+
 /// Arguments of `record`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -100,14 +102,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let start = clock.now().0;
         let until = args.duration.map(|s| start + (s.max(0.0) * 1e9) as u64);
         let mut tick = tokio::time::interval(Duration::from_secs(1));
+        let mut status = StatusLine::default();
         loop {
             tokio::select! {
                 _ = tokio::signal::ctrl_c() => break,
                 _ = tick.tick() => {
                     let now = clock.now().0;
-                    let stages: Vec<String> = graph.spawner().registry().snapshot().iter()
-                        .map(|(name, s)| format!("{name}: {:?}/{}", s.state, s.epoch)).collect();
-                    eprint!("\rrecording {:.0} s | {} | events {}   ", (now - start) as f64 * 1e-9, stages.join(" "), graph.spawner().events().emitted());
+                    let line = status.line(graph.spawner().events().meters().snapshot(), now, (now - start) as f64 * 1e-9);
+                    eprint!("\r{line}   ");
                     let _ = std::io::stderr().flush();
                     if until.is_some_and(|u| now >= u) {
                         break;

@@ -2,15 +2,16 @@
 //! for other programs (or `stretchcap record`) to connect to.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use stretchcap_actors::emulators::natnet_server::{NatNetServer, NatNetServerConfig, natnet_event};
 use stretchcap_actors::emulators::pace::{Pace, Pacer, spawn_world};
 use stretchcap_actors::emulators::serial_emitter::{emit_serial, serial_event};
+use stretchcap_actors::{Clock, SystemClock};
 use tokio_serial::SerialPortBuilderExt;
 
-use crate::commands::sim_args::WorldArgs;
+use crate::commands::sim_args::{BuiltWorld, WorldArgs};
 
 /// The emulators.
 #[derive(clap::Subcommand, Debug)]
@@ -54,6 +55,11 @@ pub struct BoardArgs {
     /// Speed against real time.
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
+    /// Write the take's description here when it starts: the world (scenario, seed,
+    /// faults) and the wall-clock instant of its time zero, to align the simulator's truth
+    /// with a recording made by another process.
+    #[arg(long)]
+    take: Option<PathBuf>,
 }
 
 /// Arguments of `sim mocap`.
@@ -77,6 +83,11 @@ pub struct MocapArgs {
     /// Speed against real time.
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
+    /// Write the take's description here when it starts: the world (scenario, seed,
+    /// faults) and the wall-clock instant of its time zero, to align the simulator's truth
+    /// with a recording made by another process.
+    #[arg(long)]
+    take: Option<PathBuf>,
 }
 
 /// Runs `sim board` or `sim mocap`.
@@ -103,7 +114,7 @@ async fn board(args: BoardArgs) -> anyhow::Result<()> {
     let world = built.world()?;
     let start = world.params().start_ns;
     let events = spawn_world(world, serial_event, 4096)?;
-    let pacer = Pacer::start(Pace::RealTime(args.speed), start);
+    let pacer = start_take(args.speed, start, &built, args.take.as_deref())?;
     let stats = match &args.port {
         Some(path) => {
             let (path, baud) = (path.display().to_string(), args.baud);
@@ -168,7 +179,26 @@ async fn mocap(args: MocapArgs) -> anyhow::Result<()> {
         server.data_addr()?
     );
     let events = spawn_world(world, natnet_event, 4096)?;
-    let stats = server.run(events, Pacer::start(Pace::RealTime(args.speed), start)).await?;
+    let pacer = start_take(args.speed, start, &built, args.take.as_deref())?;
+    let stats = server.run(events, pacer).await?;
     eprintln!("mocap emulator done: {}", serde_json::to_string(&stats)?);
     Ok(())
+}
+
+/// Starts pacing the take at `speed`, first writing its description to `take` if asked: the
+/// world, and the wall-clock time (Unix ns) at which host time `start_ns` of the take is due.
+fn start_take(speed: f64, start_ns: u64, built: &BuiltWorld, take: Option<&Path>) -> anyhow::Result<Pacer> {
+    let clock = SystemClock::new();
+    let pacer = Pacer::start(Pace::RealTime(speed), start_ns);
+    if let Some(path) = take {
+        let json = serde_json::json!({
+            "world": built.config_json(),
+            "take_start_ns": start_ns,
+            "wall_ns_at_take_start": clock.origin_wall().0,
+            "speed": speed,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(pacer)
 }

@@ -27,6 +27,22 @@ pub enum EventKind {
     Recovered,
 }
 
+impl EventKind {
+    /// The kind's name as recorded (`drop`, `gap`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Start => "start",
+            EventKind::Restart => "restart",
+            EventKind::Stop => "stop",
+            EventKind::Drop => "drop",
+            EventKind::Backpressure => "backpressure",
+            EventKind::Gap => "gap",
+            EventKind::Error => "error",
+            EventKind::Recovered => "recovered",
+        }
+    }
+}
+
 /// One pipeline event.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PipelineEvent {

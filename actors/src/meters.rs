@@ -1,0 +1,55 @@
+//! Live counters and gauges of a running graph, for status lines and services. Meters are
+//! read-only views of what the stages do; recordings never depend on them.
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+/// Named counters (monotonic sums) and gauges (last values), shared by every stage of a
+/// session. Names are `stage.what`, e.g. `board.rounds` or `clock.mocap.offset_ms`.
+#[derive(Clone, Debug, Default)]
+pub struct Meters {
+    inner: Arc<Mutex<BTreeMap<String, f64>>>,
+}
+
+impl Meters {
+    /// Adds `n` to counter `name` (created at 0).
+    pub fn add(&self, name: &str, n: u64) {
+        let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        *map.entry(name.to_string()).or_insert(0.0) += n as f64;
+    }
+
+    /// Sets gauge `name` to `value`.
+    pub fn set(&self, name: &str, value: f64) {
+        let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        map.insert(name.to_string(), value);
+    }
+
+    /// The current value of `name`, if it was ever touched.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).get(name).copied()
+    }
+
+    /// Every meter's current value.
+    pub fn snapshot(&self) -> BTreeMap<String, f64> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counters_sum_and_gauges_keep_the_last_value() {
+        let m = Meters::default();
+        let shared = m.clone();
+        m.add("board.rounds", 2);
+        shared.add("board.rounds", 3);
+        m.set("clock.board.offset_ms", 1.5);
+        m.set("clock.board.offset_ms", -0.25);
+        assert_eq!(m.get("board.rounds"), Some(5.0));
+        assert_eq!(shared.get("clock.board.offset_ms"), Some(-0.25));
+        assert_eq!(m.get("nothing"), None);
+        assert_eq!(m.snapshot().len(), 2);
+    }
+}
