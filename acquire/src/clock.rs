@@ -4,8 +4,12 @@
 //! the true instant plus a delay that is never negative, so the mapping runs along the lower
 //! envelope of the samples (as Lab Streaming Layer estimates its offsets): per window of
 //! device time the sample with the least apparent delay is kept, and a line
-//! `host = offset + (1 + drift) · device` is fitted by least squares to those minima over the
-//! most recent windows, then lowered so no kept minimum lies below it.
+//! `host = offset + (1 + drift) · device` is fitted to those minima over the most recent
+//! windows: the line below every minimum that is closest to them in sum (the linear
+//! program of Moon, Skelly and Towsley, "Estimation and removal of clock skew from network
+//! delay measurements", 1999). Its solution is the lower convex hull's edge above the mean
+//! device time, so windows whose minima were delayed (a burst after a stall, a busy host)
+//! do not move it at all, where least squares would tilt the drift.
 
 use std::collections::VecDeque;
 
@@ -91,32 +95,34 @@ impl ClockEstimator {
             return None;
         }
         let (d0, h0) = self.minima[n - 1];
-        // Least squares of (host − d0·1000 − h0) against (device − d0), in ns and µs.
-        let (mut sxx, mut sxy, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0);
-        for &(d, h) in &self.minima {
-            let (x, y) = (d - d0, h - h0 - (d - d0) * 1e3);
-            sxx += x * x;
-            sxy += x * y;
-            sx += x;
-            sy += y;
-        }
-        let nf = n as f64;
-        let denom = nf * sxx - sx * sx;
-        let slope = if denom.abs() > 1e-9 { (nf * sxy - sx * sy) / denom } else { 0.0 };
-        let intercept = (sy - slope * sx) / nf;
-        // Lower the line onto the envelope: no minimum may lie below it.
-        let lowest = self
-            .minima
-            .iter()
-            .map(|&(d, h)| h - h0 - (d - d0) * 1e3 - (intercept + slope * (d - d0)))
-            .fold(f64::INFINITY, f64::min);
-        Some(ClockFit {
-            anchor_host_ns: h0 + intercept + lowest,
-            anchor_device_us: d0,
-            drift_ppm: slope * 1e3,
-            windows: n,
-        })
+        // Residuals against nominal rate, relative to the newest minimum: x in µs, y in ns.
+        let points: Vec<(f64, f64)> = self.minima.iter().map(|&(d, h)| (d - d0, h - h0 - (d - d0) * 1e3)).collect();
+        let hull = lower_hull(&points);
+        let mean_x = points.iter().map(|p| p.0).sum::<f64>() / n as f64;
+        let (slope, (px, py)) = match hull.windows(2).find(|e| e[1].0 >= mean_x) {
+            Some(&[a, b]) if b.0 > a.0 => ((b.1 - a.1) / (b.0 - a.0), a),
+            _ => (0.0, hull.iter().copied().fold((0.0, f64::INFINITY), |m, p| if p.1 < m.1 { p } else { m })),
+        };
+        let intercept = py - slope * px;
+        Some(ClockFit { anchor_host_ns: h0 + intercept, anchor_device_us: d0, drift_ppm: slope * 1e3, windows: n })
     }
+}
+
+/// The lower convex hull of `points` sorted by x (Andrew's monotone chain).
+fn lower_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(points.len());
+    for &p in points {
+        while let [.., a, b] = hull[..] {
+            // Drop `b` unless a → b → p turns left (counter-clockwise).
+            if (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0) <= 0.0 {
+                hull.pop();
+            } else {
+                break;
+            }
+        }
+        hull.push(p);
+    }
+    hull
 }
 
 #[cfg(test)]
@@ -142,5 +148,25 @@ mod tests {
         let err_ns = fit.host_ns(device) - (true_host(device) + 200_000.0);
         assert!(err_ns.abs() < 50_000.0, "error {err_ns} ns");
         assert!((fit.drift_ppm + 20.0).abs() < 1.0, "drift {} ppm", fit.drift_ppm);
+    }
+
+    #[test]
+    fn windows_delayed_by_a_stall_do_not_tilt_the_drift() {
+        // The first two seconds arrive late (a sender that caught up after a stall), as
+        // when a recorder opens a port whose writer had blocked; then 1 ms-spaced samples
+        // with 50–300 µs of delay.
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut est = ClockEstimator::new(1.0, 30, 5);
+        let mut device = 0.0;
+        for i in 0..6_000 {
+            device += 1_000.0;
+            let stall = if i < 2_000 { 30_000_000.0 - f64::from(i) * 10_000.0 } else { 0.0 };
+            let delay = 50_000.0 + rng.random_range(0.0..250_000.0) + stall;
+            est.push(device, (device * 1e3 + delay) as u64);
+        }
+        let fit = est.fit().unwrap();
+        assert!(fit.drift_ppm.abs() < 20.0, "drift {} ppm", fit.drift_ppm);
+        let err_ns = fit.host_ns(device) - device * 1e3 - 50_000.0;
+        assert!(err_ns.abs() < 20_000.0, "error {err_ns} ns");
     }
 }

@@ -28,6 +28,9 @@ enum Command {
     Record(commands::record::Args),
     /// Re-run the acquisition graph from a session's raw streams into a new session.
     Replay(commands::replay::Args),
+    /// Import data captured elsewhere (C3D, Motive CSV) as a session.
+    #[command(subcommand)]
+    Import(commands::import::ImportCommand),
     /// Run the board or mocap emulator live, in real time.
     #[command(subcommand)]
     Sim(commands::sim::SimCommand),
@@ -53,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
         Command::Record(args) => commands::record::run(args),
+        Command::Import(cmd) => commands::import::run(cmd),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };
     match result {

@@ -34,7 +34,7 @@ pub enum C3dImportError {
 
 /// An imported take.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ImportedC3d {
+pub struct ImportedTake {
     /// One row per frame.
     pub frames: Vec<MocapFrame>,
     /// For track id `k` (from 1), the label of the column it came from: `labels[k - 1]`.
@@ -44,7 +44,7 @@ pub struct ImportedC3d {
 }
 
 /// Reads `path`.
-pub fn import_c3d(path: &Path) -> Result<ImportedC3d, C3dImportError> {
+pub fn import_c3d(path: &Path) -> Result<ImportedTake, C3dImportError> {
     let file = path.display().to_string();
     let c3d = c3dio::C3d::load_path(path.to_path_buf())
         .map_err(|e| C3dImportError::Parse { file: file.clone(), message: format!("{e:?}") })?;
@@ -97,5 +97,5 @@ pub fn import_c3d(path: &Path) -> Result<ImportedC3d, C3dImportError> {
             markers,
         });
     }
-    Ok(ImportedC3d { frames, track_labels: labels, rate_hz: rate })
+    Ok(ImportedTake { frames, track_labels: labels, rate_hz: rate })
 }

@@ -5,6 +5,7 @@
 pub mod board;
 pub mod c3d_source;
 pub mod mocap;
+pub mod motive_csv_source;
 pub mod natnet_source;
 pub mod replay_source;
 pub mod serial_source;

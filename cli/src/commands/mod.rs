@@ -4,6 +4,7 @@ pub mod bench;
 pub mod bench_acq;
 pub mod bench_sim;
 pub mod config;
+pub mod import;
 pub mod inspect;
 pub mod layout;
 pub mod record;

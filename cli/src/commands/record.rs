@@ -64,7 +64,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bail!("sources.mocap replays {}: use `stretchcap replay`", session.display())
         }
         Some(MocapSource::C3d { file }) => {
-            bail!("sources.mocap: importing C3D ({}) is not available yet", file.display())
+            bail!(
+                "sources.mocap is the C3D file {}: a file is not a live source; import it with `stretchcap import mocap {}`",
+                file.display(),
+                file.display()
+            )
         }
         None => None,
     };

@@ -11,7 +11,7 @@ pub struct StatusLine {
 }
 
 fn sum_matching(m: &BTreeMap<String, f64>, pred: impl Fn(&str) -> bool) -> f64 {
-    m.iter().filter(|(k, _)| pred(k)).map(|(_, v)| v).sum()
+    m.iter().filter(|(k, _)| pred(k)).fold(0.0, |s, (_, v)| s + v)
 }
 
 impl StatusLine {
