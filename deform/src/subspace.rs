@@ -1,0 +1,335 @@
+//! ARAP in the linear subspace spanned by biharmonic coordinates (Wang et al. 2015): the
+//! deformation the labeler's proxies and the live reconstructor use.
+//!
+//! Every handle `j` carries an affine transform `T_j` (4 × 3, `[Aᵀ; tᵀ]`), and a vertex goes
+//! to `x_i = Σ_j W_ij T_jᵀ [p_i; 1]`, i.e. `X = B T` with `B` (vertices × 4·handles) fixed at
+//! set-up. The ARAP energy is taken with one rotation per cluster of vertices (clusters by
+//! farthest-point sampling), so both steps work on matrices a few handles wide:
+//!
+//! * local: per cluster `c`, `S_c = K_c T` (3 × 3) and its best rotation `R_c`;
+//! * global: `min tr(Tᵀ Q T) − 2 Σ_c tr(R_c K_c T) + ε |T − T_prev|²` subject to the
+//!   constrained handles' positions, a dense KKT system of size `4·handles + constrained`,
+//!   LU-factored once per set of constrained handles and cached.
+//!
+//! `Q = Σ w_ij D_ijᵀ D_ij` and `K_c = Σ_{i ∈ c} w_ij e_ij D_ij` over directed edges, with
+//! `D_ij = B_i − B_j` and `e_ij` the rest edge. The proximal term (ε relative to `Q`'s
+//! scale) fixes directions that move no vertex (e.g. the out-of-plane column of a flat
+//! sheet's transforms) and keeps every iteration from raising the energy. Handles that are
+//! not constrained in a frame stay free: their transforms follow from the energy, so one
+//! set-up serves every subset of visible markers.
+
+use std::collections::{HashMap, VecDeque};
+use std::sync::Arc;
+
+use faer::Mat;
+use faer::linalg::solvers::{PartialPivLu, Solve};
+
+use crate::biharmonic::{BiharmonicCoordinates, biharmonic_coordinates};
+use crate::laplacian::cotangent_weights;
+use crate::rotation::{M3, best_rotation};
+use crate::trimesh::sub;
+use crate::{DeformError, TriMesh, procrustes};
+
+/// KKT factorizations kept per model.
+const CACHE_CAPACITY: usize = 512;
+
+/// How the subspace is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubspaceParams {
+    /// Rotation clusters (at most the vertex count).
+    pub clusters: usize,
+    /// The proximal weight, relative to the mean diagonal of `Q`.
+    pub proximal: f64,
+}
+
+impl Default for SubspaceParams {
+    fn default() -> Self {
+        SubspaceParams { clusters: 160, proximal: 1e-6 }
+    }
+}
+
+/// A handle's constrained position in one solve: `handle` indexes the model's handles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HandleTarget {
+    /// Index into [`SubspaceArap::handles`].
+    pub handle: usize,
+    /// Where it must go.
+    pub position: [f64; 3],
+}
+
+/// One solve's result.
+#[derive(Clone, Debug)]
+pub struct SubspaceSolution {
+    /// The handles' transforms, `4·handles × 3` (warm start for the next frame).
+    pub transforms: Mat<f64>,
+    /// The (cluster) ARAP energy after each iteration (at least one runs: the start need
+    /// not meet the constraints, every iterate does).
+    pub energies: Vec<f64>,
+    /// Whether this solve factored a new constraint set.
+    pub factored: bool,
+}
+
+/// The subspace ARAP model of one rest mesh and handle set.
+pub struct SubspaceArap {
+    coordinates: BiharmonicCoordinates,
+    rest: Vec<[f64; 3]>,
+    /// `B`, vertices × 4·handles.
+    basis: Mat<f64>,
+    q: Mat<f64>,
+    k: Vec<Mat<f64>>,
+    constant: f64,
+    epsilon: f64,
+    cache: HashMap<Vec<usize>, Arc<PartialPivLu<f64>>>,
+    order: VecDeque<Vec<usize>>,
+}
+
+/// Farthest-point samples of `points`, then every point's nearest sample.
+fn clusters(points: &[[f64; 3]], k: usize) -> Vec<usize> {
+    let n = points.len();
+    let k = k.clamp(1, n.max(1));
+    let d2 = |a: [f64; 3], b: [f64; 3]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2);
+    let mut nearest = vec![f64::INFINITY; n];
+    let mut label = vec![0usize; n];
+    let mut next = 0usize;
+    for c in 0..k {
+        let s = points[next];
+        for i in 0..n {
+            let d = d2(points[i], s);
+            if d < nearest[i] {
+                nearest[i] = d;
+                label[i] = c;
+            }
+        }
+        next = (0..n).max_by(|&a, &b| nearest[a].total_cmp(&nearest[b])).unwrap_or(0);
+    }
+    label
+}
+
+impl SubspaceArap {
+    /// Builds the model of `mesh` with `handles` (vertex indices).
+    pub fn new(mesh: &TriMesh, handles: &[u32], params: SubspaceParams) -> Result<SubspaceArap, DeformError> {
+        let coordinates = biharmonic_coordinates(mesh, handles)?;
+        let (n, m) = (mesh.len(), handles.len());
+        let w = &coordinates.weights;
+        let p = &mesh.vertices;
+        let basis = Mat::from_fn(n, 4 * m, |i, c| {
+            let (j, k) = (c / 4, c % 4);
+            w[(i, j)] * if k == 3 { 1.0 } else { p[i][k] }
+        });
+        let label = clusters(p, params.clusters);
+        let nc = label.iter().copied().max().map_or(0, |x| x + 1);
+        let mut k = vec![Mat::<f64>::zeros(3, 4 * m); nc];
+        let mut q = Mat::<f64>::zeros(4 * m, 4 * m);
+        let mut constant = 0.0;
+        let mut d = vec![0.0; 4 * m];
+        for ((a, b), wt) in cotangent_weights(mesh) {
+            let wt = wt.max(0.0);
+            if wt == 0.0 {
+                continue;
+            }
+            for (i, j) in [(a as usize, b as usize), (b as usize, a as usize)] {
+                let e = sub(p[i], p[j]);
+                constant += wt * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+                for (c, dc) in d.iter_mut().enumerate() {
+                    *dc = basis[(i, c)] - basis[(j, c)];
+                }
+                let kc = &mut k[label[i]];
+                for (c, &dc) in d.iter().enumerate() {
+                    if dc == 0.0 {
+                        continue;
+                    }
+                    for r in 0..3 {
+                        kc[(r, c)] += wt * e[r] * dc;
+                    }
+                    for (c2, &dc2) in d.iter().enumerate() {
+                        q[(c, c2)] += wt * dc * dc2;
+                    }
+                }
+            }
+        }
+        let mean_diag = (0..4 * m).map(|c| q[(c, c)]).sum::<f64>() / (4 * m) as f64;
+        let epsilon = params.proximal * mean_diag.max(1e-300);
+        Ok(SubspaceArap {
+            coordinates,
+            rest: mesh.vertices.clone(),
+            basis,
+            q,
+            k,
+            constant,
+            epsilon,
+            cache: HashMap::new(),
+            order: VecDeque::new(),
+        })
+    }
+
+    /// The handle vertices, in order.
+    pub fn handles(&self) -> &[u32] {
+        &self.coordinates.handles
+    }
+
+    /// The biharmonic coordinates behind the subspace.
+    pub fn coordinates(&self) -> &BiharmonicCoordinates {
+        &self.coordinates
+    }
+
+    /// Constraint sets whose KKT system is factored and kept.
+    pub fn cached_factorizations(&self) -> usize {
+        self.cache.len()
+    }
+
+    /// The transforms that leave the mesh at rest.
+    pub fn rest_transforms(&self) -> Mat<f64> {
+        let m = self.coordinates.handles.len();
+        Mat::from_fn(4 * m, 3, |r, c| f64::from(u8::from(r % 4 == c)))
+    }
+
+    /// Every vertex's position under `transforms`: `B T`.
+    pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
+        let x = &self.basis * transforms;
+        (0..x.nrows()).map(|i| [x[(i, 0)], x[(i, 1)], x[(i, 2)]]).collect()
+    }
+
+    /// The positions of some `vertices` only (e.g. the marker vertices), cheaper than all.
+    pub fn vertex_positions(&self, transforms: &Mat<f64>, vertices: &[u32]) -> Vec<[f64; 3]> {
+        vertices
+            .iter()
+            .map(|&v| {
+                let row = self.basis.row(v as usize);
+                [0, 1, 2].map(|c| (0..row.ncols()).map(|k| row[k] * transforms[(k, c)]).sum())
+            })
+            .collect()
+    }
+
+    fn rotations(&self, t: &Mat<f64>) -> Vec<M3> {
+        self.k
+            .iter()
+            .map(|kc| {
+                let s = kc * t;
+                best_rotation(&[0, 1, 2].map(|i| [0, 1, 2].map(|j| s[(i, j)])))
+            })
+            .collect()
+    }
+
+    fn energy(&self, t: &Mat<f64>, rotations: &[M3], previous: &Mat<f64>) -> f64 {
+        let qt = &self.q * t;
+        let mut e = self.constant;
+        for r in 0..t.nrows() {
+            for c in 0..3 {
+                e += t[(r, c)] * qt[(r, c)] + self.epsilon * (t[(r, c)] - previous[(r, c)]).powi(2);
+            }
+        }
+        for (kc, rot) in self.k.iter().zip(rotations) {
+            let s = kc * t;
+            for i in 0..3 {
+                for j in 0..3 {
+                    e -= 2.0 * rot[j][i] * s[(i, j)];
+                }
+            }
+        }
+        e
+    }
+
+    fn kkt(&mut self, constrained: &[usize]) -> (Arc<PartialPivLu<f64>>, bool) {
+        if let Some(f) = self.cache.get(constrained) {
+            return (f.clone(), false);
+        }
+        let m4 = self.q.nrows();
+        let size = m4 + constrained.len();
+        let mut a = Mat::<f64>::zeros(size, size);
+        for r in 0..m4 {
+            for c in 0..m4 {
+                a[(r, c)] = self.q[(r, c)];
+            }
+            a[(r, r)] += self.epsilon;
+        }
+        for (row, &h) in constrained.iter().enumerate() {
+            let p = self.rest[self.coordinates.handles[h] as usize];
+            for k in 0..4 {
+                let v = if k == 3 { 1.0 } else { p[k] };
+                a[(m4 + row, 4 * h + k)] = v;
+                a[(4 * h + k, m4 + row)] = v;
+            }
+        }
+        let lu = Arc::new(a.partial_piv_lu());
+        if self.cache.len() >= CACHE_CAPACITY
+            && let Some(old) = self.order.pop_front()
+        {
+            self.cache.remove(&old);
+        }
+        self.cache.insert(constrained.to_vec(), lu.clone());
+        self.order.push_back(constrained.to_vec());
+        (lu, true)
+    }
+
+    /// Solves for the handles' transforms with `targets` constrained, running `iterations`
+    /// local–global steps from `start` (the previous frame's transforms), or, without it,
+    /// from the rest mesh moved rigidly onto the targets.
+    pub fn solve(
+        &mut self,
+        targets: &[HandleTarget],
+        start: Option<&Mat<f64>>,
+        iterations: usize,
+    ) -> Result<SubspaceSolution, DeformError> {
+        let m = self.coordinates.handles.len();
+        let mut order: Vec<usize> = (0..targets.len()).collect();
+        order.sort_by_key(|&i| targets[i].handle);
+        let constrained: Vec<usize> = order.iter().map(|&i| targets[i].handle).collect();
+        if let Some(w) = constrained.windows(2).find(|w| w[0] == w[1]) {
+            return Err(DeformError::Constraint(format!("handle {} is constrained twice", w[0])));
+        }
+        if let Some(&h) = constrained.iter().find(|&&h| h >= m) {
+            return Err(DeformError::Constraint(format!("handle {h} does not exist; there are {m}")));
+        }
+        if constrained.is_empty() {
+            return Err(DeformError::Constraint("at least one handle must be constrained".into()));
+        }
+        let mut t = match start {
+            Some(s) if s.nrows() == 4 * m && s.ncols() == 3 => s.to_owned(),
+            Some(s) => {
+                return Err(DeformError::Constraint(format!(
+                    "the start is {} × {}; the model needs {} × 3",
+                    s.nrows(),
+                    s.ncols(),
+                    4 * m
+                )));
+            }
+            None => {
+                let src: Vec<[f64; 3]> =
+                    targets.iter().map(|h| self.rest[self.coordinates.handles[h.handle] as usize]).collect();
+                let dst: Vec<[f64; 3]> = targets.iter().map(|h| h.position).collect();
+                let rigid = procrustes(&src, &dst);
+                Mat::from_fn(4 * m, 3, |r, c| if r % 4 == 3 { rigid.t[c] } else { rigid.r[c][r % 4] })
+            }
+        };
+        let (lu, factored) = self.kkt(&constrained);
+        let m4 = 4 * m;
+        let mut rotations = self.rotations(&t);
+        let mut energies = Vec::with_capacity(iterations);
+        for _ in 0..iterations.max(1) {
+            let mut rhs = Mat::<f64>::zeros(m4 + constrained.len(), 3);
+            for (kc, rot) in self.k.iter().zip(&rotations) {
+                // F += K_cᵀ R_cᵀ
+                for r in 0..m4 {
+                    for c in 0..3 {
+                        rhs[(r, c)] += (0..3).map(|i| kc[(i, r)] * rot[c][i]).sum::<f64>();
+                    }
+                }
+            }
+            for r in 0..m4 {
+                for c in 0..3 {
+                    rhs[(r, c)] += self.epsilon * t[(r, c)];
+                }
+            }
+            for (row, &i) in order.iter().enumerate() {
+                for c in 0..3 {
+                    rhs[(m4 + row, c)] = targets[i].position[c];
+                }
+            }
+            lu.solve_in_place(rhs.as_mut());
+            t = Mat::from_fn(m4, 3, |r, c| rhs[(r, c)]);
+            rotations = self.rotations(&t);
+            energies.push(self.energy(&t, &rotations, &t));
+        }
+        Ok(SubspaceSolution { transforms: t, energies, factored })
+    }
+}
