@@ -22,6 +22,9 @@ enum Command {
     /// Sensor layouts: validate, mesh, readout matrix, exports for fabrication.
     #[command(subcommand)]
     Layout(commands::layout::LayoutCommand),
+    /// Mesh tools: deform a mesh by moving some of its vertices.
+    #[command(subcommand)]
+    Mesh(commands::mesh::MeshCommand),
     /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
     Simulate(commands::simulate::Args),
     /// Record a session live: the board on its serial port, the mocap over NatNet.
@@ -52,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Config(cmd) => commands::config::run(cmd),
         Command::Layout(cmd) => commands::layout::run(cmd),
+        Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),

@@ -7,6 +7,7 @@ pub mod config;
 pub mod import;
 pub mod inspect;
 pub mod layout;
+pub mod mesh;
 pub mod record;
 pub mod replay;
 pub mod sim;
