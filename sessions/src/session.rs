@@ -144,6 +144,25 @@ impl Session {
         Ok(())
     }
 
+    /// Removes stream `name` (its folder and manifest entry) so that a derived stream (e.g.
+    /// labels after a corrected re-run) can be made again; refused while it has a writer.
+    /// Returns whether there was such a stream.
+    pub fn remove_stream(&self, name: &str) -> Result<bool, SessionError> {
+        let dir = stream_dir(&self.dir, name);
+        if lock(&self.active).contains(name) {
+            return Err(SessionError::Busy { path: dir, detail: format!("stream `{name}` has a writer") });
+        }
+        let existed = dir.exists();
+        if existed {
+            std::fs::remove_dir_all(&dir).map_err(SessionError::io(&dir, "removing the stream"))?;
+        }
+        let mut manifest = lock(&self.manifest);
+        if manifest.streams.remove(name).is_some() || existed {
+            manifest.write(&self.dir)?;
+        }
+        Ok(existed)
+    }
+
     pub(crate) fn release_stream(&self, name: &str) {
         lock(&self.active).remove(name);
     }

@@ -292,3 +292,21 @@ fn newer_manifest_format_is_refused() {
     };
     assert!(err.contains("manifest.json") && err.contains("version 9"), "{err}");
 }
+
+#[test]
+fn a_derived_stream_can_be_removed_and_made_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = new_session(&tmp.path().join("s"), FlushPolicy::default());
+    let mut w = s.writer::<MocapFrame>().unwrap();
+    w.append(frame(0), HostTimeNs(0)).unwrap();
+    assert!(s.remove_stream(MocapFrame::STREAM).is_err(), "refused while written");
+    w.close().unwrap();
+    assert!(s.remove_stream(MocapFrame::STREAM).unwrap());
+    assert!(!s.manifest().streams.contains_key(MocapFrame::STREAM));
+    let mut w = s.writer::<MocapFrame>().unwrap();
+    w.append(frame(5), HostTimeNs(0)).unwrap();
+    w.close().unwrap();
+    let rows = StreamReader::<MocapFrame>::open(s.dir()).unwrap().read_all().unwrap();
+    assert_eq!(rows.iter().map(|f| f.frame.0).collect::<Vec<_>>(), vec![5]);
+    assert!(!s.remove_stream("no_such_stream").unwrap());
+}
