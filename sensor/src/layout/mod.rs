@@ -105,6 +105,12 @@ fn overlap_area(a: &MultiPolygon<f64>, b: &MultiPolygon<f64>) -> f64 {
 }
 
 impl Layout {
+    /// The three frame markers as indices into [`Layout::markers`] (validation guarantees
+    /// that each is a marker cell).
+    pub fn frame_marker_indices(&self) -> [usize; 3] {
+        self.frame.map(|c| self.markers.iter().position(|&m| m == c).unwrap_or_default())
+    }
+
     /// Parses and validates the layout TOML `text`, read from `file` (for error messages).
     pub fn from_toml(text: &str, file: &str) -> Result<Layout, LayoutError> {
         let spec: LayoutSpec = toml::from_str(text).map_err(|e| {

@@ -186,7 +186,7 @@ impl Scenario {
             spec,
             mesh,
             marker_vertices,
-            frame_markers: layout.frame,
+            frame_markers: layout.frame_marker_indices(),
             duration_s,
             seats,
             extent,

@@ -1,0 +1,460 @@
+//! The paper's labeler (Section 5.1): tracks to marker vertices with elastic proxies.
+//!
+//! 1. Anchor: in the frame with the most markers among the first ones, the three frame
+//!    markers are found as the triple of tracks whose rigid (Procrustes) fit of the rest
+//!    frame-marker triangle explains the most other markers within τ; the rest of that
+//!    frame is assigned to nearest marker vertices, refined twice with a proxy.
+//! 2. Every other piece of track, in order of first appearance: the rest mesh is deformed
+//!    onto each of (up to `frames_per_track` of) its frames with the markers already labeled
+//!    there as constraints (the best-constrained quarter of its frames, spread in time), and the piece goes to the marker vertex with the smallest mean
+//!    distance over those frames, if below τ and not held in any of its frames by another
+//!    labeled piece; else it is an outlier. Each accepted piece adds constraints for the ones
+//!    after it. Pieces with no frame holding enough labeled markers are retried at the end.
+
+use stretchcap_deform::subspace::{SubspaceArap, SubspaceParams};
+use stretchcap_deform::{DeformError, TriMesh, procrustes};
+
+use crate::corrections::Corrections;
+use crate::proxy::Proxy;
+use crate::tracks::{Frame, Piece, pieces};
+
+/// The sensor as the labeler sees it.
+#[derive(Clone, Debug)]
+pub struct MarkerModel {
+    /// The rest mesh.
+    pub mesh: TriMesh,
+    /// Each layout marker's mesh vertex.
+    pub marker_vertices: Vec<u32>,
+    /// The three frame markers, as indices into `marker_vertices`.
+    pub frame_markers: [usize; 3],
+}
+
+/// The labeler's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LabelParams {
+    /// τ: the largest mean distance at which a track is accepted, mm (the paper: 25).
+    pub threshold_mm: f64,
+    /// A track moving farther than this between consecutive frames is cut there, mm.
+    pub jump_mm: f64,
+    /// Frames of a track deformed to and averaged over (evenly spread over its life).
+    pub frames_per_track: usize,
+    /// Local–global iterations per proxy.
+    pub iterations: usize,
+    /// Labeled markers a frame needs before a proxy is fitted to it.
+    pub min_constraints: usize,
+    /// Frames searched for the anchor frame.
+    pub anchor_frames: usize,
+    /// Rotation clusters of the proxy's subspace.
+    pub clusters: usize,
+}
+
+impl Default for LabelParams {
+    fn default() -> Self {
+        LabelParams {
+            threshold_mm: 25.0,
+            jump_mm: 15.0,
+            frames_per_track: 8,
+            iterations: 6,
+            min_constraints: 3,
+            anchor_frames: 240,
+            clusters: 96,
+        }
+    }
+}
+
+/// What happened to a piece of track.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// One of the three frame markers found at the anchor.
+    FrameMarker,
+    /// Assigned (at the anchor or by its proxies).
+    Assigned,
+    /// Assigned by a correction.
+    Pinned,
+    /// No free marker vertex within τ.
+    Outlier,
+    /// Rejected by a correction.
+    Rejected,
+    /// Never in a frame with enough labeled markers to fit a proxy.
+    Unresolved,
+}
+
+/// The labeler's result for one piece.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PieceLabel {
+    /// The piece.
+    pub piece: Piece,
+    /// The layout marker it follows.
+    pub marker: Option<usize>,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// Mean distance to the proxy's marker vertex over the frames used (the anchor's
+    /// distance for anchor pieces), mm; infinite if none.
+    pub mean_distance_mm: f64,
+    /// Frames the mean was taken over.
+    pub frames_used: usize,
+}
+
+/// A labeled take.
+#[derive(Clone, Debug)]
+pub struct Labeling {
+    /// Every piece, in order of first appearance.
+    pub pieces: Vec<PieceLabel>,
+    /// Per frame, `(piece, marker)` of its labeled markers.
+    pub frame_labels: Vec<Vec<(usize, usize)>>,
+    /// The anchor frame.
+    pub anchor_frame: usize,
+    /// Proxy deformations solved.
+    pub proxies: usize,
+    /// Distinct constraint sets factored.
+    pub factorizations: usize,
+}
+
+/// Why a take could not be labeled.
+#[derive(Debug, thiserror::Error)]
+pub enum LabelError {
+    /// No frame lets the three frame markers be found.
+    #[error(
+        "no frame among the first {0} shows the three frame markers in their rest triangle (or corrections pin other tracks to them there)"
+    )]
+    NoAnchor(usize),
+    /// A correction names a marker the layout does not have.
+    #[error("correction: marker {marker} does not exist; the layout has {markers}")]
+    BadMarker {
+        /// The marker named.
+        marker: usize,
+        /// The layout's marker count.
+        markers: usize,
+    },
+    /// The model's frame markers are not markers.
+    #[error("frame markers {0:?} are not among the layout's markers")]
+    BadFrameMarkers([usize; 3]),
+    /// A deformation failed.
+    #[error("proxy deformation: {0}")]
+    Deform(#[from] DeformError),
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Greedy unique matching of `(candidate, marker, distance)` triples, nearest first.
+fn greedy(
+    mut pairs: Vec<(usize, usize, f64)>,
+    pieces_taken: &mut [bool],
+    markers_taken: &mut [bool],
+) -> Vec<(usize, usize, f64)> {
+    pairs.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut out = Vec::new();
+    for (p, m, d) in pairs {
+        if !pieces_taken[p] && !markers_taken[m] {
+            pieces_taken[p] = true;
+            markers_taken[m] = true;
+            out.push((p, m, d));
+        }
+    }
+    out
+}
+
+/// The labeler for one sensor.
+pub struct Labeler {
+    model: MarkerModel,
+    params: LabelParams,
+    proxy: Proxy,
+}
+
+impl Labeler {
+    /// Builds the labeler: the proxy's subspace is set up once for all marker vertices.
+    pub fn new(model: MarkerModel, params: LabelParams) -> Result<Labeler, LabelError> {
+        let n = model.marker_vertices.len();
+        if model.frame_markers.iter().any(|&f| f >= n) {
+            return Err(LabelError::BadFrameMarkers(model.frame_markers));
+        }
+        let subspace = SubspaceArap::new(
+            &model.mesh,
+            &model.marker_vertices,
+            SubspaceParams { clusters: params.clusters, ..SubspaceParams::default() },
+        )?;
+        Ok(Labeler { proxy: Proxy::new(subspace, params.iterations), model, params })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &MarkerModel {
+        &self.model
+    }
+
+    /// Every marker vertex's rest position.
+    pub fn rest_markers(&self) -> Vec<[f64; 3]> {
+        self.model.marker_vertices.iter().map(|&v| self.model.mesh.vertices[v as usize]).collect()
+    }
+
+    /// Every marker's position predicted from labeled `(marker, position)` pairs.
+    pub fn predict(&mut self, labeled: &[(usize, [f64; 3])]) -> Result<Vec<[f64; 3]>, LabelError> {
+        Ok(self.proxy.solve(labeled)?)
+    }
+
+    /// Labels `frames` after applying `corrections`.
+    pub fn label(&mut self, frames: &[Frame], corrections: &Corrections) -> Result<Labeling, LabelError> {
+        let n_markers = self.model.marker_vertices.len();
+        if let Some(p) = corrections.pin.iter().find(|p| p.marker >= n_markers) {
+            return Err(LabelError::BadMarker { marker: p.marker, markers: n_markers });
+        }
+        let splits: Vec<(i32, usize)> = corrections.split.iter().map(|s| (s.track, s.frame)).collect();
+        let (all, per_frame) = pieces(frames, self.params.jump_mm, &splits);
+        let mut labels: Vec<PieceLabel> = all
+            .into_iter()
+            .map(|piece| PieceLabel {
+                piece,
+                marker: None,
+                verdict: Verdict::Unresolved,
+                mean_distance_mm: f64::INFINITY,
+                frames_used: 0,
+            })
+            .collect();
+        let mut frame_labels: Vec<Vec<(usize, usize)>> = vec![Vec::new(); frames.len()];
+        let mut version = vec![0u64; frames.len()];
+        let mut settled = vec![false; labels.len()];
+        // Corrections first: they are the user's word.
+        for (i, l) in labels.iter_mut().enumerate() {
+            let (first, last, track) = (l.piece.first(), l.piece.last(), l.piece.source_track);
+            if corrections.reject.iter().any(|r| Corrections::applies(r.track, r.frame, track, first, last)) {
+                l.verdict = Verdict::Rejected;
+                settled[i] = true;
+            } else if let Some(p) =
+                corrections.pin.iter().find(|p| Corrections::applies(p.track, p.frame, track, first, last))
+            {
+                l.verdict = Verdict::Pinned;
+                l.marker = Some(p.marker);
+                l.mean_distance_mm = 0.0;
+                settled[i] = true;
+            }
+        }
+        for (i, l) in labels.iter().enumerate() {
+            if let (Verdict::Pinned, Some(m)) = (l.verdict, l.marker) {
+                for &(t, _) in &l.piece.observations {
+                    frame_labels[t].push((i, m));
+                    version[t] += 1;
+                }
+            }
+        }
+        let anchor = self.anchor(&per_frame, &mut labels, &mut settled, &mut frame_labels, &mut version)?;
+        for pass in 0..2 {
+            for i in 0..labels.len() {
+                if settled[i] {
+                    continue;
+                }
+                let decided = self.assign(i, &per_frame, &mut labels, &frame_labels, &version)?;
+                if decided || pass == 1 {
+                    settled[i] = true;
+                }
+                if let (Verdict::Assigned, Some(m)) = (labels[i].verdict, labels[i].marker) {
+                    for &(t, _) in &labels[i].piece.observations {
+                        frame_labels[t].push((i, m));
+                        version[t] += 1;
+                    }
+                }
+            }
+        }
+        Ok(Labeling {
+            pieces: labels,
+            frame_labels,
+            anchor_frame: anchor,
+            proxies: self.proxy.solves,
+            factorizations: self.proxy.factorizations(),
+        })
+    }
+
+    fn anchor(
+        &mut self,
+        per_frame: &[Vec<(usize, [f64; 3])>],
+        labels: &mut [PieceLabel],
+        settled: &mut [bool],
+        frame_labels: &mut [Vec<(usize, usize)>],
+        version: &mut [u64],
+    ) -> Result<usize, LabelError> {
+        let tau = self.params.threshold_mm;
+        let rest = self.rest_markers();
+        let n_markers = rest.len();
+        let fm = self.model.frame_markers;
+        let tri = fm.map(|m| rest[m]);
+        let side = |a: [f64; 3], b: [f64; 3]| dist(a, b);
+        let rest_sides = [side(tri[0], tri[1]), side(tri[1], tri[2]), side(tri[0], tri[2])];
+        // Candidate frames: most markers first, then earliest.
+        let window = per_frame.len().min(self.params.anchor_frames.max(1));
+        let mut order: Vec<usize> = (0..window).collect();
+        order.sort_by_key(|&t| (std::cmp::Reverse(per_frame[t].len()), t));
+        for &t in order.iter().take(8) {
+            // Pieces a correction settled stay as they are; markers pinned here are taken.
+            let obs: Vec<(usize, [f64; 3])> = per_frame[t].iter().copied().filter(|&(p, _)| !settled[p]).collect();
+            let mut pinned = vec![false; n_markers];
+            for &(_, m) in &frame_labels[t] {
+                pinned[m] = true;
+            }
+            if obs.len() < 3 || fm.iter().any(|&m| pinned[m]) {
+                continue;
+            }
+            // (markers explained, their summed residual, the triple)
+            let mut best: Option<(usize, f64, [usize; 3])> = None;
+            for a in 0..obs.len() {
+                for b in 0..obs.len() {
+                    for c in 0..obs.len() {
+                        if a == b || b == c || a == c {
+                            continue;
+                        }
+                        let (pa, pb, pc) = (obs[a].1, obs[b].1, obs[c].1);
+                        let sides = [side(pa, pb), side(pb, pc), side(pa, pc)];
+                        if sides.iter().zip(&rest_sides).any(|(s, r)| (s - r).abs() > tau) {
+                            continue;
+                        }
+                        let rigid = procrustes(&tri, &[pa, pb, pc]);
+                        if [pa, pb, pc].iter().zip(&tri).any(|(o, r)| dist(*o, rigid.apply(*r)) > tau) {
+                            continue;
+                        }
+                        let moved: Vec<[f64; 3]> = rest.iter().map(|&r| rigid.apply(r)).collect();
+                        let mut pieces_taken = vec![false; obs.len()];
+                        let mut markers_taken = pinned.clone();
+                        for (k, &m) in [a, b, c].iter().zip(&fm) {
+                            pieces_taken[*k] = true;
+                            markers_taken[m] = true;
+                        }
+                        let mut pairs = Vec::new();
+                        for (k, &(_, o)) in obs.iter().enumerate() {
+                            if pieces_taken[k] {
+                                continue;
+                            }
+                            for (m, &q) in moved.iter().enumerate() {
+                                let d = dist(o, q);
+                                if d < tau && !markers_taken[m] {
+                                    pairs.push((k, m, d));
+                                }
+                            }
+                        }
+                        let matched = greedy(pairs, &mut pieces_taken, &mut markers_taken);
+                        let residual: f64 = matched.iter().map(|x| x.2).sum();
+                        let better = best
+                            .as_ref()
+                            .is_none_or(|b| matched.len() > b.0 || (matched.len() == b.0 && residual < b.1));
+                        if better {
+                            best = Some((matched.len(), residual, [a, b, c]));
+                        }
+                    }
+                }
+            }
+            let Some((_, _, triple)) = best else { continue };
+            // The frame markers, then the rest refined by proxies fitted to what is labeled.
+            let mut assigned: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
+            let pinned_seen: Vec<(usize, [f64; 3])> = frame_labels[t]
+                .iter()
+                .filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1)))
+                .collect();
+            for _ in 0..3 {
+                let mut labeled: Vec<(usize, [f64; 3])> = assigned.iter().map(|&(k, m, _)| (m, obs[k].1)).collect();
+                labeled.extend(&pinned_seen);
+                let predicted = self.proxy.solve(&labeled)?;
+                let mut pieces_taken = vec![false; obs.len()];
+                let mut markers_taken = pinned.clone();
+                for (k, &m) in triple.iter().zip(&fm) {
+                    pieces_taken[*k] = true;
+                    markers_taken[m] = true;
+                }
+                let mut pairs = Vec::new();
+                for (k, &(_, o)) in obs.iter().enumerate() {
+                    for (m, &q) in predicted.iter().enumerate() {
+                        let d = dist(o, q);
+                        if d < tau && !pieces_taken[k] && !markers_taken[m] {
+                            pairs.push((k, m, d));
+                        }
+                    }
+                }
+                let mut next: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
+                next.extend(greedy(pairs, &mut pieces_taken, &mut markers_taken));
+                let stable = next.len() == assigned.len();
+                assigned = next;
+                if stable {
+                    break;
+                }
+            }
+            for (n, &(k, m, d)) in assigned.iter().enumerate() {
+                let piece = obs[k].0;
+                if settled[piece] {
+                    continue;
+                }
+                let l = &mut labels[piece];
+                l.verdict = if n < 3 { Verdict::FrameMarker } else { Verdict::Assigned };
+                l.marker = Some(m);
+                l.mean_distance_mm = d;
+                l.frames_used = 1;
+                settled[piece] = true;
+                for &(f, _) in &l.piece.observations {
+                    frame_labels[f].push((piece, m));
+                    version[f] += 1;
+                }
+            }
+            return Ok(t);
+        }
+        Err(LabelError::NoAnchor(window))
+    }
+
+    /// Decides piece `i`; returns false if no frame had enough labeled markers.
+    fn assign(
+        &mut self,
+        i: usize,
+        per_frame: &[Vec<(usize, [f64; 3])>],
+        labels: &mut [PieceLabel],
+        frame_labels: &[Vec<(usize, usize)>],
+        version: &[u64],
+    ) -> Result<bool, LabelError> {
+        let n_markers = self.model.marker_vertices.len();
+        let obs = &labels[i].piece.observations;
+        let mut held = vec![false; n_markers];
+        for &(t, _) in obs {
+            for &(_, m) in &frame_labels[t] {
+                held[m] = true;
+            }
+        }
+        let mut usable: Vec<(usize, [f64; 3])> =
+            obs.iter().copied().filter(|&(t, _)| frame_labels[t].len() >= self.params.min_constraints).collect();
+        if usable.is_empty() {
+            return Ok(false);
+        }
+        // The best-constrained frames (most labeled markers), spread over the piece's life:
+        // the quarter with the most constraints, then evenly in time among them.
+        let k = self.params.frames_per_track.max(1).min(usable.len());
+        let keep = (4 * k).min(usable.len());
+        usable.sort_by_key(|&(t, _)| (std::cmp::Reverse(frame_labels[t].len()), t));
+        usable.truncate(keep);
+        usable.sort_by_key(|&(t, _)| t);
+        let picks: Vec<(usize, [f64; 3])> =
+            (0..k).map(|j| usable[if k == 1 { usable.len() / 2 } else { j * (usable.len() - 1) / (k - 1) }]).collect();
+        let mut sum = vec![0.0; n_markers];
+        for &(t, o) in &picks {
+            let labeled: Vec<(usize, [f64; 3])> = frame_labels[t]
+                .iter()
+                .filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1)))
+                .collect();
+            let predicted = self.proxy.predict(t, version[t], &labeled)?;
+            for (m, q) in predicted.iter().enumerate() {
+                sum[m] += dist(o, *q);
+            }
+        }
+        let best = (0..n_markers)
+            .filter(|&m| !held[m])
+            .map(|m| (m, sum[m] / picks.len() as f64))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let l = &mut labels[i];
+        l.frames_used = picks.len();
+        match best {
+            Some((m, d)) if d < self.params.threshold_mm => {
+                l.verdict = Verdict::Assigned;
+                l.marker = Some(m);
+                l.mean_distance_mm = d;
+            }
+            Some((_, d)) => {
+                l.verdict = Verdict::Outlier;
+                l.mean_distance_mm = d;
+            }
+            None => l.verdict = Verdict::Outlier,
+        }
+        Ok(true)
+    }
+}

@@ -1,0 +1,20 @@
+//! Semi-automatic marker labeling with elastic proxies (the paper's Section 5.1), pure:
+//! no async, no I/O.
+//!
+//! * [`tracks`]: mocap tracks cut into pieces at gaps, jumps and user splits.
+//! * [`labeler`]: the anchor (three frame markers, Procrustes, nearest vertices) and the
+//!   chronological assignment of every other piece through proxies deformed onto the
+//!   markers already labeled.
+//! * [`frames`]: per frame, the local frame `T(t)` from the three frame markers and every
+//!   marker's local position; frames with a missing marker dropped or filled from the proxy.
+//! * [`corrections`]: a user's splits, pins and rejections, applied before a re-run.
+
+pub mod corrections;
+pub mod frames;
+pub mod labeler;
+mod proxy;
+pub mod tracks;
+
+pub use corrections::Corrections;
+pub use labeler::{LabelError, LabelParams, Labeler, Labeling, MarkerModel, PieceLabel, Verdict};
+pub use tracks::{Frame, Piece};

@@ -1,0 +1,181 @@
+//! The labeler against the simulator's truth on elbow and wrist takes: every observation's
+//! assigned marker compared with the marker that produced it.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::path::Path;
+
+use stretchcap_deform::TriMesh;
+use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel, Verdict};
+use stretchcap_sensor::Layout;
+use stretchcap_sensor::mesh::{MeshParams, build_mesh};
+use stretchcap_sim::scenario::spec::ScenarioSpec;
+use stretchcap_sim::{MocapEmulator, Scenario};
+
+/// A take: frames as the labeler sees them (room positions), and each observation's true
+/// marker (`None` for a ghost).
+fn take(name: &str, seed: u64, seconds: f64) -> (MarkerModel, Vec<Frame>, Vec<Vec<Option<usize>>>) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
+    let spec: ScenarioSpec = stretchcap_config::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
+    let layout_path = dir.join(&spec.layout);
+    let layout = Layout::from_toml(&std::fs::read_to_string(&layout_path).unwrap(), "layout").unwrap();
+    let mesh = build_mesh(&layout, MeshParams::default()).unwrap();
+    let s = Scenario::new(spec, &layout, mesh, seed, seconds).unwrap();
+    let mut mocap = MocapEmulator::new(&s.spec.mocap, &s.mesh, &s.marker_vertices, 0, seed);
+    let n = (seconds * s.spec.mocap.rate_hz) as usize;
+    let (mut frames, mut truth) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for _ in 0..n {
+        let t = mocap.next_exposure_ns() as f64 * 1e-9;
+        let sample = mocap.step(&s.pose(t));
+        frames.push(Frame { markers: sample.observed.iter().map(|o| (o.track_id, o.position_mm)).collect() });
+        truth.push(sample.observed.iter().map(|o| o.marker).collect());
+    }
+    let model = MarkerModel {
+        mesh: TriMesh::new(s.mesh.rest.clone(), s.mesh.triangles.clone()).unwrap(),
+        marker_vertices: s.marker_vertices.clone(),
+        frame_markers: s.frame_markers,
+    };
+    (model, frames, truth)
+}
+
+#[test]
+fn labels_elbow_and_wrist_takes_as_the_truth_does() {
+    for name in ["elbow", "wrist"] {
+        let (model, frames, truth) = take(name, 11, 60.0);
+        let mut labeler = Labeler::new(model, LabelParams::default()).unwrap();
+        let labeling = labeler.label(&frames, &Corrections::default()).unwrap();
+        // Every observation: the marker of its piece against the marker that made it.
+        let (mut marker_obs, mut right, mut wrong, mut ghost_obs, mut ghost_assigned) =
+            (0usize, 0usize, 0usize, 0usize, 0usize);
+        for (t, frame) in frames.iter().enumerate() {
+            for (k, &(track, _)) in frame.markers.iter().enumerate() {
+                let piece =
+                    labeling.frame_labels[t].iter().find(|&&(p, _)| labeling.pieces[p].piece.source_track == track);
+                let got = piece.map(|&(_, m)| m);
+                match truth[t][k] {
+                    Some(m) => {
+                        marker_obs += 1;
+                        match got {
+                            Some(g) if g == m => right += 1,
+                            Some(_) => wrong += 1,
+                            None => {}
+                        }
+                    }
+                    None => {
+                        ghost_obs += 1;
+                        if got.is_some() {
+                            ghost_assigned += 1;
+                        }
+                    }
+                }
+            }
+        }
+        for (i, p) in labeling.pieces.iter().enumerate() {
+            if p.marker.is_none() {
+                let (t0, _) = p.piece.observations[0];
+                let k = frames[t0].markers.iter().position(|m| m.0 == p.piece.source_track).unwrap();
+                if let Some(m) = truth[t0][k] {
+                    eprintln!(
+                        "  piece {i} (track {}, frames {}..{}, {} obs, cut {:?}) is marker {m}: {:?} at {:.1} mm over {} frames",
+                        p.piece.source_track,
+                        p.piece.first(),
+                        p.piece.last(),
+                        p.piece.observations.len(),
+                        p.piece.cut,
+                        p.verdict,
+                        p.mean_distance_mm,
+                        p.frames_used
+                    );
+                }
+            }
+        }
+        let count = |v: Verdict| labeling.pieces.iter().filter(|p| p.verdict == v).count();
+        let right_pct = 100.0 * right as f64 / marker_obs as f64;
+        let wrong_pct = 100.0 * (wrong + ghost_assigned) as f64 / (marker_obs + ghost_obs) as f64;
+        eprintln!(
+            "{name}: {} pieces ({} assigned, {} outliers, {} unresolved), anchor frame {}, {} proxies; \
+             {right_pct:.3} % of {marker_obs} marker observations right, {wrong} wrong, {ghost_assigned} of {ghost_obs} ghost observations assigned ({wrong_pct:.3} % wrong)",
+            labeling.pieces.len(),
+            count(Verdict::Assigned) + count(Verdict::FrameMarker),
+            count(Verdict::Outlier),
+            count(Verdict::Unresolved),
+            labeling.anchor_frame,
+            labeling.proxies,
+        );
+        assert!(right_pct >= 99.5, "{name}: {right_pct} % right");
+        assert!(wrong_pct <= 0.1, "{name}: {wrong_pct} % wrong");
+    }
+}
+
+#[test]
+fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
+    use stretchcap_label::corrections::{Pin, Reject, Split};
+    use stretchcap_label::frames::local_frame;
+    let (model, frames, _) = take("wrist", 4, 20.0);
+    let mut labeler = Labeler::new(model, LabelParams::default()).unwrap();
+    let first = labeler.label(&frames, &Corrections::default()).unwrap();
+    // Three long assigned pieces of different tracks.
+    let mut long: Vec<&stretchcap_label::PieceLabel> =
+        first.pieces.iter().filter(|p| p.verdict == Verdict::Assigned && p.piece.observations.len() > 600).collect();
+    long.sort_by_key(|p| p.piece.source_track);
+    let (a, b, c) = (long[0], long[1], long[2]);
+    let split_at = a.piece.first() + 300;
+    // A pin is the user's word (a wrong one would mislead every proxy near it): pinning a
+    // track to the marker it follows makes it `pinned`, with no proxy fitted for it.
+    let pinned_marker = b.marker.unwrap();
+    let corrections = Corrections {
+        split: vec![Split { track: a.piece.source_track, frame: split_at }],
+        pin: vec![Pin { track: b.piece.source_track, marker: pinned_marker, frame: None }],
+        reject: vec![Reject { track: c.piece.source_track, frame: None }],
+    };
+    let again = labeler.label(&frames, &corrections).unwrap();
+    let of = |track: i32| again.pieces.iter().filter(move |p| p.piece.source_track == track);
+    let halves: Vec<_> = of(a.piece.source_track)
+        .filter(|p| p.piece.last() >= a.piece.first() && p.piece.first() <= a.piece.last())
+        .collect();
+    assert_eq!(halves.len(), 2, "the split makes two pieces");
+    assert_eq!(halves[1].piece.first(), split_at);
+    assert!(
+        halves.iter().all(|p| p.marker == a.marker),
+        "both halves keep the marker: {a:?} vs {:?}",
+        halves
+            .iter()
+            .map(|p| (p.marker, p.verdict, p.mean_distance_mm, p.piece.first(), p.piece.last()))
+            .collect::<Vec<_>>()
+    );
+    assert!(of(b.piece.source_track).all(|p| p.verdict == Verdict::Pinned && p.marker == Some(pinned_marker)));
+    assert!(of(c.piece.source_track).all(|p| p.verdict == Verdict::Rejected && p.marker.is_none()));
+
+    // Local frames: the frame markers sit on their rest positions; a frame with a missing
+    // marker is dropped, or kept with that marker filled from the proxy.
+    let rest = labeler.rest_markers();
+    let n = rest.len();
+    let seen_in = |t: usize| -> Vec<Option<[f64; 3]>> {
+        let mut seen = vec![None; n];
+        for &(p, m) in &first.frame_labels[t] {
+            seen[m] = frames[t].markers.iter().find(|x| x.0 == first.pieces[p].piece.source_track).map(|x| x.1);
+        }
+        seen
+    };
+    let (mut kept, mut filled_kept, mut incomplete) = (0, 0, 0);
+    for t in (0..frames.len()).step_by(40) {
+        let seen = seen_in(t);
+        let plain = local_frame(&mut labeler, &seen, false).unwrap();
+        let full = local_frame(&mut labeler, &seen, true).unwrap();
+        let missing = seen.iter().filter(|s| s.is_none()).count();
+        if plain.kept {
+            kept += 1;
+            for &f in &labeler.model().frame_markers {
+                let l = plain.local_mm[f].unwrap();
+                assert!((0..3).map(|k| (l[k] - rest[f][k]).powi(2)).sum::<f64>().sqrt() < 10.0);
+            }
+        } else if missing > 0 && plain.transform.is_some() {
+            incomplete += 1;
+            assert!(full.kept, "frame {t}: filled");
+            assert_eq!(full.filled.iter().filter(|&&f| f).count(), missing);
+            filled_kept += 1;
+        }
+    }
+    eprintln!("local frames: {kept} complete, {incomplete} with a missing marker, {filled_kept} of those filled");
+    assert!(kept > 0 && incomplete > 0);
+}
