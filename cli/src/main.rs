@@ -22,6 +22,8 @@ enum Command {
     /// Sensor layouts: validate, mesh, readout matrix, exports for fabrication.
     #[command(subcommand)]
     Layout(commands::layout::LayoutCommand),
+    /// Label a session's mocap tracks with the sensor's marker vertices (elastic proxies).
+    Label(commands::label::Args),
     /// Mesh tools: deform a mesh by moving some of its vertices.
     #[command(subcommand)]
     Mesh(commands::mesh::MeshCommand),
@@ -55,6 +57,7 @@ fn main() -> std::process::ExitCode {
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Config(cmd) => commands::config::run(cmd),
         Command::Layout(cmd) => commands::layout::run(cmd),
+        Command::Label(args) => commands::label::run(args),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),

@@ -10,7 +10,7 @@ mod parse;
 
 pub use error::ConfigError;
 pub use model::{
-    BoardSource, FullQueue, KNOWN_STAGES, MocapSource, RestartPolicyConfig, SessionConfig, SessionSection, Sources,
-    StageConfig,
+    BoardSource, FullQueue, KNOWN_STAGES, LabelConfig, MocapSource, RestartPolicyConfig, SessionConfig, SessionSection,
+    Sources, StageConfig,
 };
 pub use parse::{load, load_toml, parse_str, parse_toml};

@@ -25,6 +25,31 @@ pub struct SessionConfig {
     /// Per-stage mailbox and supervision settings, by stage name.
     #[serde(default)]
     pub stages: BTreeMap<String, StageConfig>,
+    /// The labeler's settings.
+    #[serde(default)]
+    pub label: LabelConfig,
+}
+
+/// `[label]`: the labeler (the paper's Section 5.1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LabelConfig {
+    /// τ: the largest mean distance at which a track is assigned to a marker vertex, mm.
+    pub threshold_mm: f64,
+    /// A track moving farther than this between consecutive frames is cut there, mm.
+    pub jump_mm: f64,
+    /// Frames of a track its proxies are fitted to.
+    pub frames_per_track: usize,
+    /// The three frame markers as indices into the layout's markers (default: the layout's).
+    pub frame_markers: Option<[usize; 3]>,
+    /// Fill a frame's missing markers from the proxy instead of dropping the frame.
+    pub fill: bool,
+}
+
+impl Default for LabelConfig {
+    fn default() -> Self {
+        LabelConfig { threshold_mm: 25.0, jump_mm: 15.0, frames_per_track: 8, frame_markers: None, fill: false }
+    }
 }
 
 /// `[session]`: naming and output.
@@ -172,6 +197,7 @@ impl SessionConfig {
             flush: Default::default(),
             sources: Sources::default(),
             stages: BTreeMap::new(),
+            label: LabelConfig::default(),
         }
     }
 

@@ -79,6 +79,10 @@ pub struct Manifest {
     /// Every recovery that was run on the session, oldest first.
     #[serde(default)]
     pub recoveries: Vec<RecoveryReport>,
+    /// Streams derived after recording (e.g. labels), by the step that made them: its
+    /// settings, inputs and summary, so the session still describes itself.
+    #[serde(default)]
+    pub derived: BTreeMap<String, serde_json::Value>,
 }
 
 impl Manifest {

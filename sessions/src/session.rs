@@ -55,6 +55,7 @@ impl Session {
             state: SessionState::Open,
             final_status: None,
             recoveries: Vec::new(),
+            derived: Default::default(),
         };
         manifest.write(dir)?;
         Ok(Arc::new(Session {
@@ -142,6 +143,14 @@ impl Session {
             manifest.write(&self.dir)?;
         }
         Ok(())
+    }
+
+    /// Notes in the manifest how the streams of step `step` (e.g. `label`) were derived,
+    /// replacing an earlier note of the same step.
+    pub fn note_derived(&self, step: &str, note: serde_json::Value) -> Result<(), SessionError> {
+        let mut manifest = lock(&self.manifest);
+        manifest.derived.insert(step.to_string(), note);
+        manifest.write(&self.dir)
     }
 
     /// Removes stream `name` (its folder and manifest entry) so that a derived stream (e.g.

@@ -4,6 +4,8 @@
 
 pub mod board;
 pub mod c3d_source;
+pub mod label_take;
+pub mod labeler;
 pub mod mocap;
 pub mod motive_csv_source;
 pub mod natnet_source;

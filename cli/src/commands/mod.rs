@@ -6,6 +6,8 @@ pub mod bench_sim;
 pub mod config;
 pub mod import;
 pub mod inspect;
+pub mod label;
+pub mod label_report;
 pub mod layout;
 pub mod mesh;
 pub mod record;

@@ -16,7 +16,7 @@ pub use board::BoardReading;
 pub use cells::CellFrame;
 pub use clocks::ClockEstimate;
 pub use events::{EventKind, PipelineEvent};
-pub use labels::{LabelAssignment, LabelStatus};
+pub use labels::{LabelAssignment, LabelStatus, LabeledFrame};
 pub use meshes::ReconstructedMesh;
 pub use mocap::{MocapFrame, MocapMarker};
 pub use predictions::ModelPrediction;
