@@ -6,7 +6,8 @@
 //! set-up. The ARAP energy is taken with one rotation per cluster of vertices (clusters by
 //! farthest-point sampling), so both steps work on matrices a few handles wide:
 //!
-//! * local: per cluster `c`, `S_c = K_c T` (3 × 3) and its best rotation `R_c`;
+//! * local: per cluster `c`, `S_c = K_c T` (3 × 3) and its best rotation `R_c` (times the
+//!   best uniform scale, if [`SubspaceParams::scale`] allows one: as-similar-as-possible);
 //! * global: `min tr(Tᵀ Q T) − 2 Σ_c tr(R_c K_c T) + ε |T − T_prev|²` subject to the
 //!   constrained handles' positions, a dense KKT system of size `4·handles + constrained`,
 //!   LU-factored once per set of constrained handles and cached.
@@ -40,11 +41,15 @@ pub struct SubspaceParams {
     pub clusters: usize,
     /// The proximal weight, relative to the mean diagonal of `Q`.
     pub proximal: f64,
+    /// Let each cluster also scale uniformly within `[low, high]` (as-similar-as-possible),
+    /// so skin that bunches up or stretches evenly is not forced to keep its edge lengths;
+    /// `None`: rotations only (ARAP).
+    pub scale: Option<[f64; 2]>,
 }
 
 impl Default for SubspaceParams {
     fn default() -> Self {
-        SubspaceParams { clusters: 160, proximal: 1e-6 }
+        SubspaceParams { clusters: 160, proximal: 1e-6, scale: None }
     }
 }
 
@@ -77,7 +82,9 @@ pub struct SubspaceArap {
     basis: Mat<f64>,
     q: Mat<f64>,
     k: Vec<Mat<f64>>,
-    constant: f64,
+    /// Per cluster, `Σ w_ij |e_ij|²` over its directed edges.
+    cluster_rest: Vec<f64>,
+    scale: Option<[f64; 2]>,
     epsilon: f64,
     cache: HashMap<Vec<usize>, Arc<PartialPivLu<f64>>>,
     order: VecDeque<Vec<usize>>,
@@ -120,7 +127,7 @@ impl SubspaceArap {
         let nc = label.iter().copied().max().map_or(0, |x| x + 1);
         let mut k = vec![Mat::<f64>::zeros(3, 4 * m); nc];
         let mut q = Mat::<f64>::zeros(4 * m, 4 * m);
-        let mut constant = 0.0;
+        let mut cluster_rest = vec![0.0; nc];
         let mut d = vec![0.0; 4 * m];
         for ((a, b), wt) in cotangent_weights(mesh) {
             let wt = wt.max(0.0);
@@ -129,7 +136,7 @@ impl SubspaceArap {
             }
             for (i, j) in [(a as usize, b as usize), (b as usize, a as usize)] {
                 let e = sub(p[i], p[j]);
-                constant += wt * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+                cluster_rest[label[i]] += wt * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
                 for (c, dc) in d.iter_mut().enumerate() {
                     *dc = basis[(i, c)] - basis[(j, c)];
                 }
@@ -155,7 +162,8 @@ impl SubspaceArap {
             basis,
             q,
             k,
-            constant,
+            cluster_rest,
+            scale: params.scale,
             epsilon,
             cache: HashMap::new(),
             order: VecDeque::new(),
@@ -200,25 +208,37 @@ impl SubspaceArap {
             .collect()
     }
 
-    fn rotations(&self, t: &Mat<f64>) -> Vec<M3> {
+    /// The local step: per cluster the best rotation, times the best uniform scale if
+    /// scaling is allowed. Returns `(s·R, s)` per cluster.
+    fn rotations(&self, t: &Mat<f64>) -> Vec<(M3, f64)> {
         self.k
             .iter()
-            .map(|kc| {
+            .zip(&self.cluster_rest)
+            .map(|(kc, &rest)| {
                 let s = kc * t;
-                best_rotation(&[0, 1, 2].map(|i| [0, 1, 2].map(|j| s[(i, j)])))
+                let sm = [0, 1, 2].map(|i| [0, 1, 2].map(|j| s[(i, j)]));
+                let r = best_rotation(&sm);
+                let scale = match self.scale {
+                    Some([lo, hi]) if rest > 0.0 => {
+                        let trace: f64 = (0..3).map(|i| (0..3).map(|j| r[j][i] * sm[i][j]).sum::<f64>()).sum();
+                        (trace / rest).clamp(lo, hi)
+                    }
+                    _ => 1.0,
+                };
+                (r.map(|row| row.map(|x| x * scale)), scale)
             })
             .collect()
     }
 
-    fn energy(&self, t: &Mat<f64>, rotations: &[M3], previous: &Mat<f64>) -> f64 {
+    fn energy(&self, t: &Mat<f64>, rotations: &[(M3, f64)], previous: &Mat<f64>) -> f64 {
         let qt = &self.q * t;
-        let mut e = self.constant;
+        let mut e: f64 = rotations.iter().zip(&self.cluster_rest).map(|((_, s), rest)| s * s * rest).sum();
         for r in 0..t.nrows() {
             for c in 0..3 {
                 e += t[(r, c)] * qt[(r, c)] + self.epsilon * (t[(r, c)] - previous[(r, c)]).powi(2);
             }
         }
-        for (kc, rot) in self.k.iter().zip(rotations) {
+        for (kc, (rot, _)) in self.k.iter().zip(rotations) {
             let s = kc * t;
             for i in 0..3 {
                 for j in 0..3 {
@@ -307,8 +327,8 @@ impl SubspaceArap {
         let mut energies = Vec::with_capacity(iterations);
         for _ in 0..iterations.max(1) {
             let mut rhs = Mat::<f64>::zeros(m4 + constrained.len(), 3);
-            for (kc, rot) in self.k.iter().zip(&rotations) {
-                // F += K_cᵀ R_cᵀ
+            for (kc, (rot, _)) in self.k.iter().zip(&rotations) {
+                // F += K_cᵀ (s_c R_c)ᵀ
                 for r in 0..m4 {
                     for c in 0..3 {
                         rhs[(r, c)] += (0..3).map(|i| kc[(i, r)] * rot[c][i]).sum::<f64>();

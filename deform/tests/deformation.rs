@@ -117,6 +117,18 @@ fn subspace_arap_meets_its_constraints_with_any_subset_and_reproduces_rigid_moti
         assert!(dist(all[v as usize], x[h]) < 1e-9);
     }
     assert!(!model.solve(&half, Some(&sol.transforms), 1).unwrap().factored);
+    // As-similar-as-possible (clusters may scale): the same guarantees.
+    let mut similar =
+        SubspaceArap::new(&mesh, &s.marker_vertices, SubspaceParams { scale: Some([0.5, 2.0]), ..Default::default() })
+            .unwrap();
+    let sol = similar.solve(&half, None, 15).unwrap();
+    let x = similar.vertex_positions(&sol.transforms, &s.marker_vertices);
+    for t in &half {
+        assert!(dist(x[t.handle], t.position) < 1e-6, "handle {}", t.handle);
+    }
+    for w in sol.energies.windows(2) {
+        assert!(w[1] <= w[0] * (1.0 + 1e-9) + 1e-9, "energy rose: {:?}", sol.energies);
+    }
 }
 
 /// How far each method puts the skin from the simulator's, given the marker vertices.

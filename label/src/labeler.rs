@@ -8,8 +8,10 @@
 //!    onto each of (up to `frames_per_track` of) its frames with the markers already labeled
 //!    there as constraints (the best-constrained quarter of its frames, spread in time), and the piece goes to the marker vertex with the smallest mean
 //!    distance over those frames, if below τ and not held in any of its frames by another
-//!    labeled piece; else it is an outlier. Each accepted piece adds constraints for the ones
-//!    after it. Pieces with no frame holding enough labeled markers are retried at the end.
+//!    labeled piece, and clearly nearer than the second-nearest free one; else it is an
+//!    outlier (or ambiguous). Each accepted piece adds constraints for the ones after it.
+//!    Pieces with no frame holding enough labeled markers, and ambiguous ones, are retried
+//!    once every other piece has been through.
 
 use stretchcap_deform::subspace::{SubspaceArap, SubspaceParams};
 use stretchcap_deform::{DeformError, TriMesh, procrustes};
@@ -46,6 +48,27 @@ pub struct LabelParams {
     pub anchor_frames: usize,
     /// Rotation clusters of the proxy's subspace.
     pub clusters: usize,
+    /// A piece is accepted only if the second-nearest free marker is at least this many
+    /// times farther than the nearest (else it is ambiguous: retried once the pieces after
+    /// it are labeled, then dropped).
+    pub ambiguity_ratio: f64,
+    /// And only if it is the nearest free marker in at least this share of the frames used
+    /// (the frames must agree, not just their mean).
+    pub agreement: f64,
+    /// Bridging: a marker last seen at most this many frames before a piece begins is
+    /// predicted at the piece's first frame from where it was last seen, moved as the
+    /// proxies (fitted to the same markers in both frames) move.
+    pub bridge_frames: usize,
+    /// A bridge this close (and clearly closer than any other) assigns the piece, mm.
+    pub bridge_mm: f64,
+    /// Pieces nearer than this to their marker are decided in the first pass; the rest wait
+    /// for the final pass (when more of their neighbours are labeled), mm.
+    pub confident_mm: f64,
+    /// A piece shorter than this that is not confident is dropped (ghosts are short), frames.
+    pub short_frames: usize,
+    /// Let the proxy's rotation clusters also scale uniformly within this range (skin that
+    /// bunches in a fold); `None`: ARAP.
+    pub proxy_scale: Option<[f64; 2]>,
 }
 
 impl Default for LabelParams {
@@ -58,6 +81,13 @@ impl Default for LabelParams {
             min_constraints: 3,
             anchor_frames: 240,
             clusters: 96,
+            ambiguity_ratio: 1.5,
+            agreement: 0.75,
+            bridge_frames: 120,
+            bridge_mm: 8.0,
+            confident_mm: 12.0,
+            short_frames: 120,
+            proxy_scale: None,
         }
     }
 }
@@ -73,6 +103,8 @@ pub enum Verdict {
     Pinned,
     /// No free marker vertex within τ.
     Outlier,
+    /// Two free marker vertices about as near: not decided, dropped.
+    Ambiguous,
     /// Rejected by a correction.
     Rejected,
     /// Never in a frame with enough labeled markers to fit a proxy.
@@ -173,7 +205,7 @@ impl Labeler {
         let subspace = SubspaceArap::new(
             &model.mesh,
             &model.marker_vertices,
-            SubspaceParams { clusters: params.clusters, ..SubspaceParams::default() },
+            SubspaceParams { clusters: params.clusters, scale: params.proxy_scale, ..SubspaceParams::default() },
         )?;
         Ok(Labeler { proxy: Proxy::new(subspace, params.iterations), model, params })
     }
@@ -243,7 +275,7 @@ impl Labeler {
                 if settled[i] {
                     continue;
                 }
-                let decided = self.assign(i, &per_frame, &mut labels, &frame_labels, &version)?;
+                let decided = self.assign(i, &per_frame, &mut labels, &frame_labels, &version, pass == 1)?;
                 if decided || pass == 1 {
                     settled[i] = true;
                 }
@@ -395,7 +427,55 @@ impl Labeler {
         Err(LabelError::NoAnchor(window))
     }
 
-    /// Decides piece `i`; returns false if no frame had enough labeled markers.
+    /// The labeled markers of frame `t`: `(marker, position)`.
+    fn labeled_at(
+        t: usize,
+        per_frame: &[Vec<(usize, [f64; 3])>],
+        frame_labels: &[Vec<(usize, usize)>],
+    ) -> Vec<(usize, [f64; 3])> {
+        frame_labels[t].iter().filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1))).collect()
+    }
+
+    /// For every free marker last seen shortly before piece `i` begins: how far its bridged
+    /// prediction (last position, moved as same-constraint proxies move) is from the piece's
+    /// first position.
+    fn bridges(
+        &mut self,
+        i: usize,
+        held: &[bool],
+        per_frame: &[Vec<(usize, [f64; 3])>],
+        labels: &[PieceLabel],
+        frame_labels: &[Vec<(usize, usize)>],
+    ) -> Result<Vec<(usize, f64)>, LabelError> {
+        let Some(&(t0, o0)) = labels[i].piece.observations.first() else { return Ok(Vec::new()) };
+        let now = Self::labeled_at(t0, per_frame, frame_labels);
+        let mut out = Vec::new();
+        for m in (0..held.len()).filter(|&m| !held[m]) {
+            let last = (t0.saturating_sub(self.params.bridge_frames)..t0).rev().find_map(|t1| {
+                Self::labeled_at(t1, per_frame, frame_labels).into_iter().find(|x| x.0 == m).map(|x| (t1, x.1))
+            });
+            let Some((t1, seen)) = last else { continue };
+            let before = Self::labeled_at(t1, per_frame, frame_labels);
+            let common: Vec<usize> =
+                now.iter().map(|x| x.0).filter(|&k| k != m && before.iter().any(|y| y.0 == k)).collect();
+            if common.len() < self.params.min_constraints {
+                continue;
+            }
+            let pick = |set: &[(usize, [f64; 3])]| -> Vec<(usize, [f64; 3])> {
+                set.iter().copied().filter(|x| common.contains(&x.0)).collect()
+            };
+            let p0 = self.proxy.solve(&pick(&now))?;
+            let p1 = self.proxy.solve(&pick(&before))?;
+            let (Some(a), Some(b)) = (p0.get(m), p1.get(m)) else { continue };
+            let bridged = [seen[0] + a[0] - b[0], seen[1] + a[1] - b[1], seen[2] + a[2] - b[2]];
+            out.push((m, dist(bridged, o0)));
+        }
+        out.sort_by(|a, b| a.1.total_cmp(&b.1));
+        Ok(out)
+    }
+
+    /// Decides piece `i`; returns false if it could not be decided yet (no frame with enough
+    /// labeled markers, or ambiguous before the final pass).
     fn assign(
         &mut self,
         i: usize,
@@ -403,6 +483,7 @@ impl Labeler {
         labels: &mut [PieceLabel],
         frame_labels: &[Vec<(usize, usize)>],
         version: &[u64],
+        final_pass: bool,
     ) -> Result<bool, LabelError> {
         let n_markers = self.model.marker_vertices.len();
         let obs = &labels[i].piece.observations;
@@ -427,33 +508,75 @@ impl Labeler {
         let picks: Vec<(usize, [f64; 3])> =
             (0..k).map(|j| usable[if k == 1 { usable.len() / 2 } else { j * (usable.len() - 1) / (k - 1) }]).collect();
         let mut sum = vec![0.0; n_markers];
+        let mut wins = vec![0usize; n_markers];
         for &(t, o) in &picks {
             let labeled: Vec<(usize, [f64; 3])> = frame_labels[t]
                 .iter()
                 .filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1)))
                 .collect();
             let predicted = self.proxy.predict(t, version[t], &labeled)?;
+            let mut nearest: Option<(usize, f64)> = None;
             for (m, q) in predicted.iter().enumerate() {
-                sum[m] += dist(o, *q);
+                let d = dist(o, *q);
+                sum[m] += d;
+                if !held[m] && nearest.is_none_or(|(_, b)| d < b) {
+                    nearest = Some((m, d));
+                }
+            }
+            if let Some((m, _)) = nearest {
+                wins[m] += 1;
             }
         }
-        let best = (0..n_markers)
-            .filter(|&m| !held[m])
-            .map(|m| (m, sum[m] / picks.len() as f64))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let bridges = self.bridges(i, &held, per_frame, labels, frame_labels)?;
+        let mut ranked: Vec<(usize, f64)> =
+            (0..n_markers).filter(|&m| !held[m]).map(|m| (m, sum[m] / picks.len() as f64)).collect();
+        ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let observed = obs.len();
         let l = &mut labels[i];
         l.frames_used = picks.len();
-        match best {
-            Some((m, d)) if d < self.params.threshold_mm => {
+        let bridged = match (bridges.first(), bridges.get(1)) {
+            (Some(&(m, e)), second) if e < self.params.bridge_mm && second.is_none_or(|&(_, e2)| e2 > 2.0 * e) => {
+                Some(m)
+            }
+            _ => None,
+        };
+        if let Some(m) = bridged {
+            l.verdict = Verdict::Assigned;
+            l.marker = Some(m);
+            l.mean_distance_mm = sum[m] / picks.len() as f64;
+            return Ok(true);
+        }
+        // A winner whose own bridge disagrees is not trusted.
+        let contradicted = |m: usize| bridges.iter().any(|&(b, e)| b == m && e > self.params.threshold_mm);
+        match (ranked.first(), ranked.get(1)) {
+            (Some(&(_, d)), _) if d >= self.params.threshold_mm => {
+                l.verdict = Verdict::Outlier;
+                l.mean_distance_mm = d;
+            }
+            (Some(&(m, d)), second)
+                if second.is_some_and(|&(_, d2)| d2 < self.params.ambiguity_ratio * d)
+                    || (wins[m] as f64) < self.params.agreement * picks.len() as f64
+                    || contradicted(m) =>
+            {
+                l.verdict = Verdict::Ambiguous;
+                l.mean_distance_mm = d;
+                return Ok(final_pass);
+            }
+            (Some(&(_, d)), _) if d >= self.params.confident_mm && !final_pass => {
+                l.verdict = Verdict::Ambiguous;
+                l.mean_distance_mm = d;
+                return Ok(false);
+            }
+            (Some(&(_, d)), _) if d >= self.params.confident_mm && observed < self.params.short_frames => {
+                l.verdict = Verdict::Outlier;
+                l.mean_distance_mm = d;
+            }
+            (Some(&(m, d)), _) => {
                 l.verdict = Verdict::Assigned;
                 l.marker = Some(m);
                 l.mean_distance_mm = d;
             }
-            Some((_, d)) => {
-                l.verdict = Verdict::Outlier;
-                l.mean_distance_mm = d;
-            }
-            None => l.verdict = Verdict::Outlier,
+            (None, _) => l.verdict = Verdict::Outlier,
         }
         Ok(true)
     }

@@ -38,6 +38,8 @@ pub struct LabelSummary {
     pub tracks_assigned: usize,
     /// Pieces dropped as outliers.
     pub outliers: usize,
+    /// Pieces dropped as ambiguous (two marker vertices about as near).
+    pub ambiguous: usize,
     /// Pieces rejected by corrections.
     pub rejected: usize,
     /// Pieces never judged (no frame with enough labeled markers).
@@ -79,6 +81,7 @@ fn status(v: Verdict) -> LabelStatus {
         Verdict::Outlier => LabelStatus::Outlier,
         Verdict::Rejected => LabelStatus::Rejected,
         Verdict::Unresolved => LabelStatus::Unresolved,
+        Verdict::Ambiguous => LabelStatus::Ambiguous,
     }
 }
 
@@ -178,6 +181,7 @@ pub fn label_take(
         pieces: labeling.pieces.len(),
         tracks_assigned: count(Verdict::Assigned) + count(Verdict::FrameMarker) + count(Verdict::Pinned),
         outliers: count(Verdict::Outlier),
+        ambiguous: count(Verdict::Ambiguous),
         rejected: count(Verdict::Rejected),
         unresolved: count(Verdict::Unresolved),
         frames: rows.len(),

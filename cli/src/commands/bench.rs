@@ -59,6 +59,35 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Labeling a simulated take (21 markers; dropouts raised until it has the tracks asked
+    /// for), against the simulator's truth.
+    Label {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Mocap frames.
+        #[arg(long, default_value_t = 17_000)]
+        frames: usize,
+        /// Marker dropouts per marker per minute (the shipped elbow has 4).
+        #[arg(long, default_value_t = 14.0)]
+        dropouts_per_min: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// List every piece labeled differently from the truth (on stderr).
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
+    /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
+    Deform {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Local–global iterations per solve.
+        #[arg(long, default_value_t = 10)]
+        iterations: usize,
+    },
 }
 
 /// Runs a `bench` subcommand.
@@ -68,6 +97,10 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => sensor(&layouts, sigma_pf, rounds, seed),
         BenchCommand::Acquisition { scenario, seconds } => crate::commands::bench_acq::run(&scenario, seconds),
         BenchCommand::Sim { scenarios, seconds, seed } => crate::commands::bench_sim::run(&scenarios, seconds, seed),
+        BenchCommand::Label { scenario, frames, dropouts_per_min, seed, verbose } => {
+            crate::commands::bench_label::label(&scenario, frames, dropouts_per_min, seed, verbose)
+        }
+        BenchCommand::Deform { scenario, iterations } => crate::commands::bench_label::deform(&scenario, iterations),
     }
 }
 

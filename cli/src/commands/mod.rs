@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_acq;
+pub mod bench_label;
 pub mod bench_sim;
 pub mod config;
 pub mod import;

@@ -22,6 +22,8 @@ pub enum LabelStatus {
     Rejected,
     /// Never in a frame with enough labeled markers to be judged.
     Unresolved,
+    /// Two marker vertices about as near: not decided, dropped.
+    Ambiguous,
 }
 
 /// The assignment of one piece of mocap track to a marker vertex of the sensor mesh. A
