@@ -1,13 +1,17 @@
-//! The acquisition graph: board stage, mocap-ingest stage and synchronizer with a recorder
-//! for every stream they make, wired through typed edges. Live sources (serial port, NatNet
+//! The acquisition graph: board stage, mocap-ingest stage and synchronizer (and, if asked,
+//! the online labeler) with a recorder for every stream they make, wired through typed
+//! edges. Live sources (serial port, NatNet
 //! client) and replay sources feed the same inputs.
 
 use std::sync::Arc;
 
 use kameo::actor::ActorRef;
+use stretchcap_label::online::OnlineParams;
+use stretchcap_label::{Corrections, LabelParams, MarkerModel};
 use stretchcap_protocol::natnet::{self, NatNetVersion};
 use stretchcap_schemas::streams::{
-    BoardReading, CellFrame, ClockEstimate, MocapFrame, RawDatagram, RawSerialChunk, SyncedFrame,
+    BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, RawDatagram, RawSerialChunk,
+    SyncedFrame,
 };
 use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
 use stretchcap_sensor::{Layout, Readout};
@@ -16,6 +20,7 @@ use stretchcap_sessions::Session;
 use crate::Edge;
 use crate::Spawner;
 use crate::stages::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBytes};
+use crate::stages::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
 use crate::stages::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
 use crate::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs};
 
@@ -41,6 +46,21 @@ pub struct GraphSpec {
     pub sync_margin_ns: u64,
     /// Whether to record the raw streams (not when they are in the session already).
     pub record_raw: bool,
+    /// Label the mocap's tracks online, and every synchronized round with them.
+    pub labeler: Option<OnlineLabeling>,
+}
+
+/// The online labeler of a live graph.
+#[derive(Clone, Debug)]
+pub struct OnlineLabeling {
+    /// The sensor.
+    pub model: MarkerModel,
+    /// The labeler's rules.
+    pub params: LabelParams,
+    /// How long it watches new tracks.
+    pub online: OnlineParams,
+    /// Fill missing markers of a round from the proxy.
+    pub fill: bool,
 }
 
 impl GraphSpec {
@@ -64,6 +84,7 @@ impl GraphSpec {
             sync_wait_ns: u64::MAX,
             sync_margin_ns: 100_000_000,
             record_raw: true,
+            labeler: None,
         }
     }
 }
@@ -79,6 +100,27 @@ impl AcquisitionGraph {
     /// Spawns the graph under `spawner`, recording into `session`.
     pub async fn spawn(spawner: Spawner, session: &Arc<Session>, spec: GraphSpec) -> AcquisitionGraph {
         spawner.record_events(session).await;
+        let labeler = match &spec.labeler {
+            Some(l) => {
+                let assignments = spawner.recorder::<LabelAssignment>(session).await;
+                let frames = spawner.recorder::<LabeledFrame>(session).await;
+                let args = LabelerArgs {
+                    stage: spawner.stage_context("labeler"),
+                    model: l.model.clone(),
+                    params: l.params,
+                    corrections: Corrections::default(),
+                    fill: l.fill,
+                    out: LabelerOutputs {
+                        assignments: spawner.edge("labeler->label_assignments", "recorder", &assignments),
+                        frames: spawner.edge("labeler->labeled_frames", "recorder", &frames),
+                    },
+                    summary: Arc::default(),
+                    online: Some(l.online),
+                };
+                Some(spawner.supervise::<LabelerStage>("labeler", args).await)
+            }
+            None => None,
+        };
         let synced = spawner.recorder::<SyncedFrame>(session).await;
         let clocks = spawner.recorder::<ClockEstimate>(session).await;
         let sync = spawner
@@ -90,7 +132,9 @@ impl AcquisitionGraph {
                     margin_ns: spec.sync_margin_ns,
                     expect_mocap: spec.mocap,
                     out: SyncOutputs {
-                        synced: vec![spawner.edge("synchronizer->synced_frames", "recorder", &synced)],
+                        synced: std::iter::once(spawner.edge("synchronizer->synced_frames", "recorder", &synced))
+                            .chain(labeler.iter().map(|l| spawner.edge("synchronizer->labeler", "labeler", l)))
+                            .collect(),
                         clocks: spawner.edge("synchronizer->clock_estimates", "recorder", &clocks),
                     },
                 },
@@ -114,10 +158,13 @@ impl AcquisitionGraph {
                             clock_frequency: spec.clock_frequency,
                             out: MocapOutputs {
                                 raw,
-                                frames: vec![
+                                frames: [
                                     spawner.edge("mocap-ingest->mocap_frames", "recorder", &frames),
                                     spawner.edge("mocap-ingest->synchronizer", "synchronizer", &sync),
-                                ],
+                                ]
+                                .into_iter()
+                                .chain(labeler.iter().map(|l| spawner.edge("mocap-ingest->labeler", "labeler", l)))
+                                .collect(),
                             },
                         },
                     )

@@ -8,7 +8,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use stretchcap_schemas::streams::{
-    CellFrame, ClockEstimate, MocapFrame, SyncQuality, SyncedFrame, TruthClock, TruthMocapFrame, TruthRound,
+    CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, SyncQuality, SyncedFrame, TruthClock,
+    TruthMocapFrame, TruthRound, TruthTrack,
 };
 use stretchcap_sessions::{Manifest, StreamReader};
 
@@ -48,7 +49,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     std::fs::write(
         &config,
         format!(
-            "[session]\nname = \"wrist\"\noutput_dir = \"out\"\nlayout = {:?}\n\n[sources.board]\nkind = \"serial\"\nport = {:?}\nbaud = 921600\n\n[sources.mocap]\nkind = \"natnet\"\nserver = \"127.0.0.1\"\ncommand_port = {command}\ndata_port = 0\n",
+            "[session]\nname = \"wrist\"\noutput_dir = \"out\"\nlayout = {:?}\n\n[sources.board]\nkind = \"serial\"\nport = {:?}\nbaud = 921600\n\n[sources.mocap]\nkind = \"natnet\"\nserver = \"127.0.0.1\"\ncommand_port = {command}\ndata_port = 0\n\n[label]\nonline = true\n",
             layout.display().to_string(),
             link.display().to_string()
         ),
@@ -95,13 +96,17 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     };
     let (board_world, mocap_world) = (to_world("board-take.json"), to_world("mocap-take.json"));
 
-    // Cells: each complete round against the true round that ended when it arrived.
+    // Cells: each complete round against the true round at the same board-clock instant
+    // (not by arrival: rounds the pty buffered before `record` opened it arrive late).
     let rounds = StreamReader::<TruthRound>::open(&truth).unwrap().read_all().unwrap();
+    let true_clocks = StreamReader::<TruthClock>::open(&truth).unwrap().read_all().unwrap();
+    let board_truth = true_clocks.iter().find(|c| c.source == "board").unwrap();
+    let board_us = |host_ns: u64| board_truth.offset_us + host_ns as f64 * 1e-3 * (1.0 + board_truth.drift_ppm * 1e-6);
     let (mut matched, mut worst) = (0, 0.0f64);
     for c in cells.iter().filter(|c| c.complete) {
-        let w = board_world(c.host_time_ns.0);
-        let Some(t) = rounds.iter().min_by_key(|t| (t.end_host_ns.0 as f64 - w).abs() as u64) else { continue };
-        if (t.end_host_ns.0 as f64 - w).abs() > 20e6 {
+        let d = c.device_time_us.0 as f64;
+        let Some(t) = rounds.iter().min_by_key(|t| (board_us(t.host_time_ns.0) - d).abs() as u64) else { continue };
+        if (board_us(t.host_time_ns.0) - d).abs() > 20e3 {
             continue;
         }
         let e = c.cells_pf.iter().zip(&t.seen_pf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -114,7 +119,6 @@ fn record_captures_the_emulators_through_pty_and_udp() {
 
     // Clock offsets: the estimated device time at the last estimate against the true clock.
     let clocks = StreamReader::<ClockEstimate>::open(&out).unwrap().read_all().unwrap();
-    let true_clocks = StreamReader::<TruthClock>::open(&truth).unwrap().read_all().unwrap();
     for (source, world) in [("board", &board_world as &dyn Fn(u64) -> f64), ("mocap", &mocap_world)] {
         let last = clocks.iter().rev().find(|c| c.source == source).unwrap();
         let tc = true_clocks.iter().find(|c| c.source == source).unwrap();
@@ -159,4 +163,26 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     eprintln!("synchronized markers: mean {mean:.3} mm from the truth over {n} samples");
     assert!(n > 300, "{n} synchronized marker samples");
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
+
+    // Online labels, decided while recording, against the tracks' true markers (the live
+    // emulator issues the same track ids as the simulated truth).
+    let labels = StreamReader::<LabelAssignment>::open(&out).unwrap().read_all().unwrap();
+    let tracks = StreamReader::<TruthTrack>::open(&truth).unwrap().read_all().unwrap();
+    let (mut right, mut wrong) = (0, 0);
+    for l in labels.iter().filter(|l| l.vertex.is_some()) {
+        let t = tracks.iter().find(|t| t.track_id == l.track_id).unwrap();
+        if t.marker == l.marker {
+            right += 1
+        } else {
+            wrong += 1;
+            eprintln!(
+                "track {} piece {} status {:?} marker {:?} truth {:?} frames {}..{} d {:.1}",
+                l.track_id, l.piece, l.status, l.marker, t.marker, l.first_frame.0, l.last_frame.0, l.mean_distance_mm
+            );
+        }
+    }
+    let labeled = StreamReader::<LabeledFrame>::open(&out).unwrap().read_all().unwrap();
+    eprintln!("online labels: {right} tracks right, {wrong} wrong; {} labeled rounds", labeled.len());
+    assert!(right >= 15 && wrong == 0, "{right} right, {wrong} wrong");
+    assert_eq!(labeled.len(), synced.len(), "every round labeled");
 }

@@ -44,11 +44,20 @@ pub struct LabelConfig {
     pub frame_markers: Option<[usize; 3]>,
     /// Fill a frame's missing markers from the proxy instead of dropping the frame.
     pub fill: bool,
+    /// Label tracks online while recording (`record`), as they appear.
+    pub online: bool,
 }
 
 impl Default for LabelConfig {
     fn default() -> Self {
-        LabelConfig { threshold_mm: 25.0, jump_mm: 15.0, frames_per_track: 8, frame_markers: None, fill: false }
+        LabelConfig {
+            threshold_mm: 25.0,
+            jump_mm: 15.0,
+            frames_per_track: 8,
+            frame_markers: None,
+            fill: false,
+            online: false,
+        }
     }
 }
 

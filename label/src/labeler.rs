@@ -147,7 +147,7 @@ pub struct Labeling {
 pub enum LabelError {
     /// No frame lets the three frame markers be found.
     #[error(
-        "no frame among the first {0} shows the three frame markers in their rest triangle (or corrections pin other tracks to them there)"
+        "none of the {0} frames shows the three frame markers in their rest triangle with (nearly) every marker explained, one way only (or corrections pin other tracks to them)"
     )]
     NoAnchor(usize),
     /// A correction names a marker the layout does not have.
@@ -220,6 +220,16 @@ impl Labeler {
         self.model.marker_vertices.iter().map(|&v| self.model.mesh.vertices[v as usize]).collect()
     }
 
+    /// Drops cached proxies of frames before `frame` (the online labeler's window).
+    pub(crate) fn forget_before(&mut self, frame: usize) {
+        self.proxy.forget_before(frame);
+    }
+
+    /// The labeler's settings.
+    pub fn params(&self) -> &LabelParams {
+        &self.params
+    }
+
     /// Every marker's position predicted from labeled `(marker, position)` pairs.
     pub fn predict(&mut self, labeled: &[(usize, [f64; 3])]) -> Result<Vec<[f64; 3]>, LabelError> {
         Ok(self.proxy.solve(labeled)?)
@@ -269,7 +279,16 @@ impl Labeler {
                 }
             }
         }
-        let anchor = self.anchor(&per_frame, &mut labels, &mut settled, &mut frame_labels, &mut version)?;
+        // The first window with a usable anchor frame.
+        let step = self.params.anchor_frames.max(1);
+        let mut anchor = Err(LabelError::NoAnchor(frames.len()));
+        for start in (0..frames.len().max(1)).step_by(step) {
+            anchor = self.anchor(start, &per_frame, &mut labels, &mut settled, &mut frame_labels, &mut version);
+            if anchor.is_ok() {
+                break;
+            }
+        }
+        let anchor = anchor?;
         for pass in 0..2 {
             for i in 0..labels.len() {
                 if settled[i] {
@@ -296,8 +315,13 @@ impl Labeler {
         })
     }
 
-    fn anchor(
+    /// Finds the anchor among frames `start..start + anchor_frames`; see the module docs.
+    /// A frame is used only if one mapping of the frame markers explains all but two of its
+    /// markers and no other mapping explains as many about as well (a layout with a
+    /// symmetric marker pattern, seen from one side, can be matched more than one way).
+    pub(crate) fn anchor(
         &mut self,
+        start: usize,
         per_frame: &[Vec<(usize, [f64; 3])>],
         labels: &mut [PieceLabel],
         settled: &mut [bool],
@@ -312,8 +336,9 @@ impl Labeler {
         let side = |a: [f64; 3], b: [f64; 3]| dist(a, b);
         let rest_sides = [side(tri[0], tri[1]), side(tri[1], tri[2]), side(tri[0], tri[2])];
         // Candidate frames: most markers first, then earliest.
-        let window = per_frame.len().min(self.params.anchor_frames.max(1));
-        let mut order: Vec<usize> = (0..window).collect();
+        let end = per_frame.len().min(start + self.params.anchor_frames.max(1));
+        let window = end.saturating_sub(start);
+        let mut order: Vec<usize> = (start..end).collect();
         order.sort_by_key(|&t| (std::cmp::Reverse(per_frame[t].len()), t));
         for &t in order.iter().take(8) {
             // Pieces a correction settled stay as they are; markers pinned here are taken.
@@ -325,8 +350,8 @@ impl Labeler {
             if obs.len() < 3 || fm.iter().any(|&m| pinned[m]) {
                 continue;
             }
-            // (markers explained, their summed residual, the triple)
-            let mut best: Option<(usize, f64, [usize; 3])> = None;
+            // (markers explained, their summed residual, the triple) of every candidate
+            let mut candidates: Vec<(usize, f64, [usize; 3])> = Vec::new();
             for a in 0..obs.len() {
                 for b in 0..obs.len() {
                     for c in 0..obs.len() {
@@ -363,16 +388,19 @@ impl Labeler {
                         }
                         let matched = greedy(pairs, &mut pieces_taken, &mut markers_taken);
                         let residual: f64 = matched.iter().map(|x| x.2).sum();
-                        let better = best
-                            .as_ref()
-                            .is_none_or(|b| matched.len() > b.0 || (matched.len() == b.0 && residual < b.1));
-                        if better {
-                            best = Some((matched.len(), residual, [a, b, c]));
-                        }
+                        candidates.push((matched.len(), residual, [a, b, c]));
                     }
                 }
             }
-            let Some((_, _, triple)) = best else { continue };
+            candidates.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.total_cmp(&y.1)));
+            let Some(&(explained, residual, triple)) = candidates.first() else { continue };
+            if explained + 3 + 2 < obs.len() {
+                continue;
+            }
+            let rival = candidates.iter().skip(1).find(|c| c.2 != triple);
+            if rival.is_some_and(|r| r.0 == explained && r.1 < 1.5 * residual + 3.0 * tau * 0.1) {
+                continue;
+            }
             // The frame markers, then the rest refined by proxies fitted to what is labeled.
             let mut assigned: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
             let pinned_seen: Vec<(usize, [f64; 3])> = frame_labels[t]
@@ -389,13 +417,25 @@ impl Labeler {
                     pieces_taken[*k] = true;
                     markers_taken[m] = true;
                 }
+                // Only clear matches: the nearest free marker within τ and clearly nearer than
+                // the second (the rest are left to the chronological pass).
                 let mut pairs = Vec::new();
                 for (k, &(_, o)) in obs.iter().enumerate() {
-                    for (m, &q) in predicted.iter().enumerate() {
-                        let d = dist(o, q);
-                        if d < tau && !pieces_taken[k] && !markers_taken[m] {
-                            pairs.push((k, m, d));
-                        }
+                    if pieces_taken[k] {
+                        continue;
+                    }
+                    let mut near: Vec<(usize, f64)> = predicted
+                        .iter()
+                        .enumerate()
+                        .filter(|&(m, _)| !markers_taken[m])
+                        .map(|(m, &q)| (m, dist(o, q)))
+                        .collect();
+                    near.sort_by(|a, b| a.1.total_cmp(&b.1));
+                    if let Some(&(m, d)) = near.first()
+                        && d < tau
+                        && near.get(1).is_none_or(|&(_, d2)| d2 >= self.params.ambiguity_ratio * d)
+                    {
+                        pairs.push((k, m, d));
                     }
                 }
                 let mut next: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
@@ -476,7 +516,7 @@ impl Labeler {
 
     /// Decides piece `i`; returns false if it could not be decided yet (no frame with enough
     /// labeled markers, or ambiguous before the final pass).
-    fn assign(
+    pub(crate) fn assign(
         &mut self,
         i: usize,
         per_frame: &[Vec<(usize, [f64; 3])>],

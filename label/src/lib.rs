@@ -7,11 +7,13 @@
 //!   markers already labeled.
 //! * [`frames`]: per frame, the local frame `T(t)` from the three frame markers and every
 //!   marker's local position; frames with a missing marker dropped or filled from the proxy.
+//! * [`online`]: the same rules frame by frame, for the live graph.
 //! * [`corrections`]: a user's splits, pins and rejections, applied before a re-run.
 
 pub mod corrections;
 pub mod frames;
 pub mod labeler;
+pub mod online;
 mod proxy;
 pub mod tracks;
 

@@ -46,6 +46,11 @@ impl Proxy {
         Ok(self.model.vertex_positions(&sol.transforms, &handles))
     }
 
+    /// Drops the cached proxies of frames before `frame`.
+    pub(crate) fn forget_before(&mut self, frame: usize) {
+        self.cache.retain(|&t, _| t >= frame);
+    }
+
     /// Constraint sets factored so far.
     pub(crate) fn factorizations(&self) -> usize {
         self.model.cached_factorizations()

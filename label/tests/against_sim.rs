@@ -179,3 +179,47 @@ fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
     eprintln!("local frames: {kept} complete, {incomplete} with a missing marker, {filled_kept} of those filled");
     assert!(kept > 0 && incomplete > 0);
 }
+
+#[test]
+fn online_labels_tracks_as_they_appear() {
+    use stretchcap_label::online::{OnlineLabeler, OnlineParams};
+    for name in ["elbow", "wrist"] {
+        let (model, frames, truth) = take(name, 11, 60.0);
+        let mut online =
+            OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), OnlineParams::default());
+        let (mut right, mut wrong, mut marker_obs) = (0usize, 0usize, 0usize);
+        let mut delays = Vec::new();
+        for (t, f) in frames.iter().enumerate() {
+            for d in online.push(f).unwrap() {
+                delays.push(d.at_frame - d.label.piece.first());
+            }
+            // What the live graph sees for this frame: the labels known now.
+            let now = online.frame_markers(t);
+            for (k, &(track, _)) in f.markers.iter().enumerate() {
+                let got = now.iter().find(|x| x.0 == track).map(|x| x.1);
+                if let Some(m) = truth[t][k] {
+                    marker_obs += 1;
+                    match got {
+                        Some(g) if g == m => right += 1,
+                        Some(_) => wrong += 1,
+                        None => {}
+                    }
+                } else if got.is_some() {
+                    wrong += 1;
+                }
+            }
+        }
+        delays.sort_unstable();
+        let median = delays[delays.len() / 2];
+        let right_pct = 100.0 * right as f64 / marker_obs as f64;
+        let wrong_pct = 100.0 * wrong as f64 / marker_obs as f64;
+        eprintln!(
+            "{name} online: {right_pct:.2} % of marker observations labeled when they arrived, {wrong_pct:.3} % wrong; pieces decided a median {median} frames after they appeared"
+        );
+        // The first frames of each piece arrive before it is decided, so fewer are labeled
+        // live than in a batch; none may be wrong.
+        assert!(right_pct > 97.0, "{name}: {right_pct} %");
+        assert!(wrong_pct <= 0.1, "{name}: {wrong_pct} % wrong");
+        assert!(median <= 240, "{name}: median decision after {median} frames");
+    }
+}

@@ -73,7 +73,7 @@ pub struct LabeledTake {
     pub summary: LabelSummary,
 }
 
-fn status(v: Verdict) -> LabelStatus {
+pub(crate) fn status(v: Verdict) -> LabelStatus {
     match v {
         Verdict::FrameMarker => LabelStatus::FrameMarker,
         Verdict::Assigned => LabelStatus::Assigned,
@@ -85,7 +85,7 @@ fn status(v: Verdict) -> LabelStatus {
     }
 }
 
-fn cut_name(c: Cut) -> &'static str {
+pub(crate) fn cut_name(c: Cut) -> &'static str {
     match c {
         Cut::Start => "start",
         Cut::Gap => "gap",
@@ -94,7 +94,7 @@ fn cut_name(c: Cut) -> &'static str {
     }
 }
 
-fn labeled_row(
+pub(crate) fn labeled_row(
     labeler: &mut Labeler,
     frame: FrameIndex,
     host_time_ns: HostTimeNs,

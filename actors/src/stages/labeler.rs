@@ -1,6 +1,11 @@
-//! The labeler stage: a take's mocap frames (and synchronized rounds) in; on drain, the
-//! labeler's assignments and labeled frames out, and its summary kept for the caller. A
-//! thin actor around [`crate::stages::label_take::label_take`].
+//! The labeler stage, in one of two modes:
+//!
+//! * batch: a take's mocap frames (and synchronized rounds) in; on drain, the labeler's
+//!   assignments and labeled frames out, and its summary kept for the caller (a thin actor
+//!   around [`crate::stages::label_take::label_take`]);
+//! * online (in the live graph): every mocap frame goes to the online labeler, each piece
+//!   decided is recorded as it is decided, and every synchronized round is labeled with the
+//!   labels known when it arrives.
 
 use std::ops::ControlFlow;
 use std::sync::{Arc, Mutex};
@@ -8,11 +13,22 @@ use std::sync::{Arc, Mutex};
 use kameo::actor::{Actor, ActorRef, WeakActorRef};
 use kameo::error::{ActorStopReason, PanicError};
 use kameo::message::{Context, Message};
-use stretchcap_label::{Corrections, LabelParams, Labeler, MarkerModel};
+use stretchcap_label::online::{OnlineLabeler, OnlineParams};
+use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel};
 use stretchcap_schemas::streams::{EventKind, LabelAssignment, LabeledFrame, MocapFrame, SyncedFrame};
+use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
-use crate::stages::label_take::{LabelSummary, label_take};
+use crate::stages::label_take::{LabelSummary, cut_name, label_take, labeled_row, status};
 use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
+
+/// Runs CPU-heavy `f` without starving the runtime's other tasks (serial and UDP reads):
+/// on a multi-threaded runtime the worker hands its other tasks off first.
+fn heavy<T>(f: impl FnOnce() -> T) -> T {
+    match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
+        Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
+        _ => f(),
+    }
+}
 
 /// Where the labeler sends what it makes.
 #[derive(Clone, Debug)]
@@ -40,14 +56,25 @@ pub struct LabelerArgs {
     pub out: LabelerOutputs,
     /// Where the summary (or the error) of the last labeling is left.
     pub summary: Arc<Mutex<Option<Result<LabelSummary, String>>>>,
+    /// Online (frame by frame) instead of batch.
+    pub online: Option<OnlineParams>,
 }
 
 /// The labeler stage.
 pub struct LabelerStage {
     args: LabelerArgs,
-    labeler: Labeler,
+    mode: Mode,
     mocap: Vec<MocapFrame>,
     synced: Vec<SyncedFrame>,
+}
+
+enum Mode {
+    Batch(Box<Labeler>),
+    Online {
+        labeler: Box<OnlineLabeler>,
+        /// Every frame's number and host time, by index.
+        frames: Vec<(FrameIndex, HostTimeNs)>,
+    },
 }
 
 impl Actor for LabelerStage {
@@ -57,7 +84,11 @@ impl Actor for LabelerStage {
     async fn on_start(args: Self::Args, _: ActorRef<Self>) -> Result<Self, Self::Error> {
         args.stage.begin_epoch();
         let labeler = Labeler::new(args.model.clone(), args.params)?;
-        Ok(LabelerStage { args, labeler, mocap: Vec::new(), synced: Vec::new() })
+        let mode = match args.online {
+            Some(p) => Mode::Online { labeler: Box::new(OnlineLabeler::new(labeler, p)), frames: Vec::new() },
+            None => Mode::Batch(Box::new(labeler)),
+        };
+        Ok(LabelerStage { args, mode, mocap: Vec::new(), synced: Vec::new() })
     }
 
     async fn on_panic(
@@ -79,7 +110,49 @@ impl Message<Rows<MocapFrame>> for LabelerStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: Rows<MocapFrame>, _: &mut Context<Self, ()>) {
-        self.mocap.extend(msg.0);
+        let Mode::Online { labeler, frames } = &mut self.mode else {
+            self.mocap.extend(msg.0);
+            return;
+        };
+        let mut rows = Vec::new();
+        for f in msg.0 {
+            frames.push((f.frame, f.host_time_ns));
+            let frame = Frame {
+                markers: f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm].map(f64::from))).collect(),
+            };
+            match heavy(|| labeler.push(&frame)) {
+                Ok(decided) => rows.extend(decided.into_iter().map(|d| {
+                    let at = |t: usize| frames.get(t).copied().unwrap_or((FrameIndex(t as u64), HostTimeNs(0)));
+                    let marker = d.label.marker.filter(|_| {
+                        matches!(
+                            d.label.verdict,
+                            stretchcap_label::Verdict::Assigned
+                                | stretchcap_label::Verdict::FrameMarker
+                                | stretchcap_label::Verdict::Pinned
+                        )
+                    });
+                    LabelAssignment {
+                        piece: d.piece as u32,
+                        track_id: d.label.piece.source_track,
+                        cut: cut_name(d.label.piece.cut).into(),
+                        marker: marker.map(|m| m as u32),
+                        vertex: marker.and_then(|m| self.args.model.marker_vertices.get(m).copied()),
+                        status: status(d.label.verdict),
+                        mean_distance_mm: d.label.mean_distance_mm,
+                        frames_used: d.label.frames_used as u32,
+                        frames: d.label.piece.observations.len() as u32,
+                        first_frame: at(d.label.piece.first()).0,
+                        last_frame: at(d.label.piece.last()).0,
+                        host_time_ns: at(d.label.piece.first()).1,
+                    }
+                })),
+                Err(e) => self.args.stage.emit(EventKind::Error, 1, format!("online labeling: {e}")),
+            }
+        }
+        if !rows.is_empty() {
+            self.args.stage.meters().add("labeler.decided", rows.len() as u64);
+            let _ = self.args.out.assignments.send(Rows(rows)).await;
+        }
     }
 }
 
@@ -87,7 +160,29 @@ impl Message<Rows<SyncedFrame>> for LabelerStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: Rows<SyncedFrame>, _: &mut Context<Self, ()>) {
-        self.synced.extend(msg.0);
+        let Mode::Online { labeler, .. } = &mut self.mode else {
+            self.synced.extend(msg.0);
+            return;
+        };
+        let n = self.args.model.marker_vertices.len();
+        let mut rows = Vec::new();
+        for s in msg.0 {
+            let mut seen = vec![None; n];
+            for m in &s.markers {
+                if let Some(k) = labeler.marker_of_track(m.track_id).filter(|&k| k < n) {
+                    seen[k] = Some([m.x_mm, m.y_mm, m.z_mm].map(f64::from));
+                }
+            }
+            match heavy(|| {
+                labeled_row(labeler.labeler_mut(), FrameIndex(s.round_seq), s.host_time_ns, &seen, self.args.fill)
+            }) {
+                Ok(row) => rows.push(row),
+                Err(e) => self.args.stage.emit(EventKind::Error, 1, format!("labeling round {}: {e}", s.round_seq)),
+            }
+        }
+        if !rows.is_empty() {
+            let _ = self.args.out.frames.send(Rows(rows)).await;
+        }
     }
 }
 
@@ -95,7 +190,9 @@ impl Message<Drain> for LabelerStage {
     type Reply = ();
 
     async fn handle(&mut self, _: Drain, _: &mut Context<Self, ()>) {
-        let result = label_take(&mut self.labeler, &self.mocap, &self.synced, &self.args.corrections, self.args.fill);
+        let Mode::Batch(labeler) = &mut self.mode else { return };
+        let (mocap, synced, corrections, fill) = (&self.mocap, &self.synced, &self.args.corrections, self.args.fill);
+        let result = heavy(|| label_take(labeler, mocap, synced, corrections, fill));
         let outcome = match result {
             Ok(take) => {
                 self.args.stage.meters().add("labeler.pieces", take.summary.pieces as u64);

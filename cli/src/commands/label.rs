@@ -125,6 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         frames: spawner.edge("labeler->labeled_frames", "recorder", &frames),
                     },
                     summary: slot.clone(),
+                    online: None,
                 },
             )
             .await;

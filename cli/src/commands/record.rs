@@ -8,11 +8,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, OnlineLabeling};
+use stretchcap_actors::stages::label_take::{label_params, marker_model};
 use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
 use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_config::{BoardSource, MocapSource};
+use stretchcap_label::online::OnlineParams;
 use stretchcap_protocol::natnet::NatNetVersion;
 use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::Ne555;
@@ -83,9 +85,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let session = Session::create(&dir, resolved, anchors, config.flush)
         .with_context(|| format!("creating {}", dir.display()))?;
     // The sensor's ε_r and dielectric thickness are the simulator's defaults (docs/simulator.md).
+    let labeler = if config.label.online && natnet.is_some() {
+        let model = marker_model(&layout, config.label.frame_markers).map_err(|e| anyhow::anyhow!("[label]: {e}"))?;
+        Some(OnlineLabeling {
+            model,
+            params: label_params(&config.label),
+            online: OnlineParams::default(),
+            fill: config.label.fill,
+        })
+    } else {
+        None
+    };
     let spec = GraphSpec {
         mocap: natnet.is_some(),
         sync_wait_ns: 500_000_000,
+        labeler,
         ..GraphSpec::replay(&layout, Ne555::default(), 2.8, 0.2, NatNetVersion { major: 4, minor: 1 })
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;

@@ -114,6 +114,7 @@ fn derive(
     let sensor = &built.scenario.spec.sensor;
     let spec = GraphSpec {
         record_raw: false,
+        labeler: None,
         ..GraphSpec::replay(
             &built.layout,
             built.params.board.ne555,
