@@ -15,6 +15,17 @@ use stretchcap_sim::{MocapEmulator, Scenario};
 /// A take: frames as the labeler sees them (room positions), and each observation's true
 /// marker (`None` for a ghost).
 fn take(name: &str, seed: u64, seconds: f64) -> (MarkerModel, Vec<Frame>, Vec<Vec<Option<usize>>>) {
+    let (model, frames, truth, _) = take_with_positions(name, seed, seconds);
+    (model, frames, truth)
+}
+
+/// Like [`take`], with every marker's true room position per frame.
+#[allow(clippy::type_complexity)]
+fn take_with_positions(
+    name: &str,
+    seed: u64,
+    seconds: f64,
+) -> (MarkerModel, Vec<Frame>, Vec<Vec<Option<usize>>>, Vec<Vec<[f64; 3]>>) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
     let spec: ScenarioSpec = stretchcap_config::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
     let layout_path = dir.join(&spec.layout);
@@ -23,10 +34,12 @@ fn take(name: &str, seed: u64, seconds: f64) -> (MarkerModel, Vec<Frame>, Vec<Ve
     let s = Scenario::new(spec, &layout, mesh, seed, seconds).unwrap();
     let mut mocap = MocapEmulator::new(&s.spec.mocap, &s.mesh, &s.marker_vertices, 0, seed);
     let n = (seconds * s.spec.mocap.rate_hz) as usize;
-    let (mut frames, mut truth) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut frames, mut truth, mut positions) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
     for _ in 0..n {
         let t = mocap.next_exposure_ns() as f64 * 1e-9;
-        let sample = mocap.step(&s.pose(t));
+        let pose = s.pose(t);
+        positions.push(s.marker_vertices.iter().map(|&v| pose.limb_to_room.apply(pose.vertices[v as usize])).collect());
+        let sample = mocap.step(&pose);
         frames.push(Frame { markers: sample.observed.iter().map(|o| (o.track_id, o.position_mm)).collect() });
         truth.push(sample.observed.iter().map(|o| o.marker).collect());
     }
@@ -35,7 +48,7 @@ fn take(name: &str, seed: u64, seconds: f64) -> (MarkerModel, Vec<Frame>, Vec<Ve
         marker_vertices: s.marker_vertices.clone(),
         frame_markers: s.frame_markers,
     };
-    (model, frames, truth)
+    (model, frames, truth, positions)
 }
 
 #[test]
@@ -111,7 +124,7 @@ fn labels_elbow_and_wrist_takes_as_the_truth_does() {
 fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
     use stretchcap_label::corrections::{Pin, Reject, Split};
     use stretchcap_label::frames::local_frame;
-    let (model, frames, _) = take("wrist", 4, 20.0);
+    let (model, frames, _, true_positions) = take_with_positions("wrist", 4, 20.0);
     let mut labeler = Labeler::new(model, LabelParams::default()).unwrap();
     let first = labeler.label(&frames, &Corrections::default()).unwrap();
     // Three long assigned pieces of different tracks.
@@ -158,6 +171,7 @@ fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
         seen
     };
     let (mut kept, mut filled_kept, mut incomplete) = (0, 0, 0);
+    let mut fill_errors = Vec::new();
     for t in (0..frames.len()).step_by(40) {
         let seen = seen_in(t);
         let plain = local_frame(&mut labeler, &seen, false).unwrap();
@@ -169,15 +183,30 @@ fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
                 let l = plain.local_mm[f].unwrap();
                 assert!((0..3).map(|k| (l[k] - rest[f][k]).powi(2)).sum::<f64>().sqrt() < 10.0);
             }
-        } else if missing > 0 && plain.transform.is_some() {
+        } else if missing > 0 {
             incomplete += 1;
-            assert!(full.kept, "frame {t}: filled");
-            assert_eq!(full.filled.iter().filter(|&&f| f).count(), missing);
-            filled_kept += 1;
+            if full.kept {
+                filled_kept += 1;
+                assert_eq!(full.filled.iter().filter(|&&f| f).count(), missing);
+                let tr = full.transform.unwrap();
+                for m in (0..n).filter(|&m| full.filled[m]) {
+                    let q = tr.apply(full.local_mm[m].unwrap());
+                    let p = true_positions[t][m];
+                    fill_errors.push(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt());
+                }
+            }
         }
     }
-    eprintln!("local frames: {kept} complete, {incomplete} with a missing marker, {filled_kept} of those filled");
+    fill_errors.sort_by(|a, b| a.total_cmp(b));
+    let mean = fill_errors.iter().sum::<f64>() / fill_errors.len().max(1) as f64;
+    let p95 = fill_errors.get(fill_errors.len() * 95 / 100).copied().unwrap_or(0.0);
+    eprintln!(
+        "local frames: {kept} complete, {incomplete} with a missing marker, {filled_kept} of those kept by filling; filled markers {mean:.1} mm mean, {p95:.1} mm p95 from the truth ({} filled)",
+        fill_errors.len()
+    );
     assert!(kept > 0 && incomplete > 0);
+    assert!(filled_kept * 10 >= incomplete * 8, "{filled_kept} of {incomplete} frames kept by filling");
+    assert!(mean < 10.0, "filled markers {mean} mm from the truth");
 }
 
 #[test]
