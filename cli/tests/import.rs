@@ -51,6 +51,18 @@ fn a_simulated_takes_c3d_imports_to_its_mocap_frames() {
         serde_json::from_str(&std::fs::read_to_string(imported.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["config"]["format"], "c3d");
     assert_eq!(manifest["config"]["rate_hz"], 240.0);
+
+    // An imported session has no layout: `label` asks for one, then labels it like any other.
+    let i = imported.to_str().unwrap();
+    let o = stretchcap(&["label", i, "--json"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--layout"));
+    let layout = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/prototype-92.toml");
+    let o = stretchcap(&["label", i, "--json", "--layout", layout.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["from_rounds"], false, "a mocap-only session is labeled per mocap frame");
+    assert_eq!(j["frames"].as_u64().unwrap() as usize, back.len());
+    assert!(j["tracks_assigned"].as_u64().unwrap() >= 18, "{j}");
 }
 
 #[test]

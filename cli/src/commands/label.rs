@@ -39,6 +39,9 @@ pub struct Args {
     /// τ, mm (default: the session config's `[label] threshold_mm`, else 25).
     #[arg(long)]
     threshold: Option<f64>,
+    /// The sensor layout (TOML), for a session whose config has none (e.g. imported).
+    #[arg(long)]
+    layout: Option<PathBuf>,
     /// The three frame markers as marker indices `A,B,C` (default: the layout's).
     #[arg(long, value_parser = triple)]
     frame_markers: Option<[usize; 3]>,
@@ -75,10 +78,17 @@ fn settings(manifest: &Manifest, args: &Args) -> anyhow::Result<LabelConfig> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let dir = &args.session;
     let manifest = Manifest::read(dir).with_context(|| format!("reading {}", dir.display()))?;
-    let Some(layout_toml) = manifest.config.get("layout_toml").and_then(|v| v.as_str()) else {
-        bail!("{}: the session's config has no layout (layout_toml); labeling needs the sensor's mesh", dir.display());
+    let layout = match (&args.layout, manifest.config.get("layout_toml").and_then(|v| v.as_str())) {
+        (Some(path), _) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            Layout::from_toml(&text, &path.display().to_string())?
+        }
+        (None, Some(text)) => Layout::from_toml(text, &format!("{}: config.layout_toml", dir.display()))?,
+        (None, None) => bail!(
+            "{}: the session's config has no layout (layout_toml); pass the sensor's layout with --layout",
+            dir.display()
+        ),
     };
-    let layout = Layout::from_toml(layout_toml, &format!("{}: config.layout_toml", dir.display()))?;
     let cfg = settings(&manifest, &args)?;
     let model = marker_model(&layout, cfg.frame_markers).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
     let corrections = match &args.corrections {
