@@ -77,13 +77,8 @@ impl Arap {
         self.cache.len()
     }
 
-    /// The ARAP energy of `positions`: `Σ_i Σ_j w_ij |(x_i − x_j) − R_i (p_i − p_j)|²` with
-    /// each `R_i` the best rotation.
-    pub fn energy(&self, positions: &[[f64; 3]]) -> f64 {
-        let rotations = self.rotations(positions);
-        self.energy_with(positions, &rotations)
-    }
-
+    /// The ARAP energy `Σ_i Σ_j w_ij |(x_i − x_j) − R_i (p_i − p_j)|²` of `x` with rotations
+    /// `rotations`.
     fn energy_with(&self, x: &[[f64; 3]], rotations: &[M3]) -> f64 {
         let mut e = 0.0;
         for (i, ring) in self.ring.iter().enumerate() {

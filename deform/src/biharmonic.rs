@@ -17,7 +17,7 @@ use faer::Mat;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 
-use crate::laplacian::{cotangent_weights, lumped_mass};
+use crate::laplacian::{cotangent_laplacian, lumped_mass};
 use crate::{DeformError, TriMesh};
 
 /// Biharmonic coordinates of a handle set.
@@ -46,19 +46,11 @@ pub fn biharmonic_coordinates(mesh: &TriMesh, handles: &[u32]) -> Result<Biharmo
     if m == 0 {
         return Err(DeformError::Constraint("at least one handle is needed".into()));
     }
-    // Rows of L (with the diagonal), and the mass normalized to at most one.
-    let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-    let mut diag = vec![0.0; n];
-    for ((i, j), w) in cotangent_weights(mesh) {
-        let (i, j) = (i as usize, j as usize);
-        rows[i].push((j, -w));
-        rows[j].push((i, -w));
-        diag[i] += w;
-        diag[j] += w;
-    }
-    for (i, r) in rows.iter_mut().enumerate() {
-        r.push((i, diag[i]));
-    }
+    // Rows of L (its columns: L is symmetric), and the mass normalized to at most one.
+    let l = cotangent_laplacian(mesh)?;
+    let lr = l.as_ref();
+    let rows: Vec<Vec<(usize, f64)>> =
+        (0..n).map(|k| lr.row_idx_of_col(k).zip(lr.val_of_col(k).iter().copied()).collect()).collect();
     let mass = lumped_mass(mesh);
     let max_mass = mass.iter().copied().fold(0.0, f64::max);
     if max_mass <= 0.0 {

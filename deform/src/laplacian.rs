@@ -142,9 +142,9 @@ mod tests {
                 assert!((d[(i, j)] - d[(j, i)]).abs() < 1e-12);
             }
         }
-        // Every vertex of the seam column has six neighbours like any other.
-        let n = m.neighbours();
-        assert_eq!(n[12 * 3].len(), 6);
+        // A vertex of the seam column has six edges like any other.
+        let seam = 12 * 3;
+        assert_eq!(w.keys().filter(|&&(i, j)| i == seam || j == seam).count(), 6);
         // The diagonals face right angles on both sides: weight zero, up to rounding.
         assert!(w.values().all(|&x| x > -1e-9));
         assert!(apply(&l, &vec![1.0; m.len()]).iter().all(|v| v.abs() < 1e-12));

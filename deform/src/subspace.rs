@@ -175,20 +175,9 @@ impl SubspaceArap {
         &self.coordinates.handles
     }
 
-    /// The biharmonic coordinates behind the subspace.
-    pub fn coordinates(&self) -> &BiharmonicCoordinates {
-        &self.coordinates
-    }
-
     /// Constraint sets whose KKT system is factored and kept.
     pub fn cached_factorizations(&self) -> usize {
         self.cache.len()
-    }
-
-    /// The transforms that leave the mesh at rest.
-    pub fn rest_transforms(&self) -> Mat<f64> {
-        let m = self.coordinates.handles.len();
-        Mat::from_fn(4 * m, 3, |r, c| f64::from(u8::from(r % 4 == c)))
     }
 
     /// Every vertex's position under `transforms`: `B T`.

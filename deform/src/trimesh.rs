@@ -41,23 +41,6 @@ impl TriMesh {
         self.vertices.is_empty()
     }
 
-    /// For each vertex, its neighbours (sorted, without repeats).
-    pub fn neighbours(&self) -> Vec<Vec<u32>> {
-        let mut n = vec![Vec::new(); self.vertices.len()];
-        for t in &self.triangles {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                n[a as usize].push(b);
-                n[b as usize].push(a);
-            }
-        }
-        for list in &mut n {
-            list.sort_unstable();
-            list.dedup();
-        }
-        n
-    }
-
     /// Parses Wavefront OBJ text: `v x y z` lines in file order (vertex `k` is the `k`-th
     /// `v`, from 0) and `f` lines (`a`, `a/t`, `a//n`, `a/t/n`; negative indices count back
     /// from the last vertex; polygons are split into a fan). Other lines are ignored.
