@@ -111,6 +111,13 @@ pub enum Verdict {
     Unresolved,
 }
 
+impl Verdict {
+    /// Whether the piece carries a marker label (frame marker, assigned or pinned).
+    pub fn is_labeled(self) -> bool {
+        matches!(self, Verdict::FrameMarker | Verdict::Assigned | Verdict::Pinned)
+    }
+}
+
 /// The labeler's result for one piece.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PieceLabel {
@@ -398,15 +405,13 @@ impl Labeler {
                 continue;
             }
             let rival = candidates.iter().skip(1).find(|c| c.2 != triple);
-            if rival.is_some_and(|r| r.0 == explained && r.1 < 1.5 * residual + 3.0 * tau * 0.1) {
+            // "About as well": within 1.5× the residual, plus a slack of 0.3 τ for a near-perfect fit.
+            if rival.is_some_and(|r| r.0 == explained && r.1 < 1.5 * residual + 0.3 * tau) {
                 continue;
             }
             // The frame markers, then the rest refined by proxies fitted to what is labeled.
             let mut assigned: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
-            let pinned_seen: Vec<(usize, [f64; 3])> = frame_labels[t]
-                .iter()
-                .filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1)))
-                .collect();
+            let pinned_seen = Self::labeled_at(t, per_frame, frame_labels);
             for _ in 0..3 {
                 let mut labeled: Vec<(usize, [f64; 3])> = assigned.iter().map(|&(k, m, _)| (m, obs[k].1)).collect();
                 labeled.extend(&pinned_seen);
@@ -492,7 +497,8 @@ impl Labeler {
         let mut out = Vec::new();
         for m in (0..held.len()).filter(|&m| !held[m]) {
             let last = (t0.saturating_sub(self.params.bridge_frames)..t0).rev().find_map(|t1| {
-                Self::labeled_at(t1, per_frame, frame_labels).into_iter().find(|x| x.0 == m).map(|x| (t1, x.1))
+                let &(p, _) = frame_labels[t1].iter().find(|x| x.1 == m)?;
+                per_frame[t1].iter().find(|x| x.0 == p).map(|x| (t1, x.1))
             });
             let Some((t1, seen)) = last else { continue };
             let before = Self::labeled_at(t1, per_frame, frame_labels);
@@ -550,10 +556,7 @@ impl Labeler {
         let mut sum = vec![0.0; n_markers];
         let mut wins = vec![0usize; n_markers];
         for &(t, o) in &picks {
-            let labeled: Vec<(usize, [f64; 3])> = frame_labels[t]
-                .iter()
-                .filter_map(|&(p, m)| per_frame[t].iter().find(|x| x.0 == p).map(|x| (m, x.1)))
-                .collect();
+            let labeled = Self::labeled_at(t, per_frame, frame_labels);
             let predicted = self.proxy.predict(t, version[t], &labeled)?;
             let mut nearest: Option<(usize, f64)> = None;
             for (m, q) in predicted.iter().enumerate() {

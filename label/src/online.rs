@@ -99,10 +99,7 @@ impl OnlineLabeler {
         let p = self.open.get(&track).copied().or_else(|| {
             self.ended_pieces.iter().rev().copied().find(|&p| self.pieces[p].piece.source_track == track)
         })?;
-        match self.pieces[p].verdict {
-            Verdict::Assigned | Verdict::FrameMarker | Verdict::Pinned if self.settled[p] => self.pieces[p].marker,
-            _ => None,
-        }
+        if self.settled[p] && self.pieces[p].verdict.is_labeled() { self.pieces[p].marker } else { None }
     }
 
     /// The labeled markers of frame `t` as `(track id, marker)`, while `t` is in the window.
@@ -114,10 +111,7 @@ impl OnlineLabeler {
     }
 
     fn label_piece(&mut self, p: usize) {
-        if let (true, Some(m)) = (
-            matches!(self.pieces[p].verdict, Verdict::Assigned | Verdict::FrameMarker | Verdict::Pinned),
-            self.pieces[p].marker,
-        ) {
+        if let (true, Some(m)) = (self.pieces[p].verdict.is_labeled(), self.pieces[p].marker) {
             for &(t, _) in &self.pieces[p].piece.observations {
                 if t >= self.forgotten {
                     self.frame_labels[t].push((p, m));
@@ -159,7 +153,7 @@ impl OnlineLabeler {
             self.pieces[p].piece.observations.push((t, pos));
             self.per_frame[t].push((p, pos));
             if let (true, Some(m)) = (self.settled[p], self.pieces[p].marker)
-                && matches!(self.pieces[p].verdict, Verdict::Assigned | Verdict::FrameMarker | Verdict::Pinned)
+                && self.pieces[p].verdict.is_labeled()
             {
                 self.frame_labels[t].push((p, m));
                 self.version[t] += 1;

@@ -8,7 +8,9 @@ use serde::Serialize;
 use stretchcap_deform::TriMesh;
 use stretchcap_label::frames::local_frame;
 use stretchcap_label::tracks::Cut;
-use stretchcap_label::{Corrections, Frame, LabelError, LabelParams, Labeler, Labeling, MarkerModel, Verdict};
+use stretchcap_label::{
+    Corrections, Frame, LabelError, LabelParams, Labeler, Labeling, MarkerModel, PieceLabel, Verdict,
+};
 use stretchcap_schemas::streams::{LabelAssignment, LabelStatus, LabeledFrame, MocapFrame, SyncedFrame};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 use stretchcap_sensor::Layout;
@@ -73,7 +75,7 @@ pub struct LabeledTake {
     pub summary: LabelSummary,
 }
 
-pub(crate) fn status(v: Verdict) -> LabelStatus {
+fn status(v: Verdict) -> LabelStatus {
     match v {
         Verdict::FrameMarker => LabelStatus::FrameMarker,
         Verdict::Assigned => LabelStatus::Assigned,
@@ -85,7 +87,7 @@ pub(crate) fn status(v: Verdict) -> LabelStatus {
     }
 }
 
-pub(crate) fn cut_name(c: Cut) -> &'static str {
+fn cut_name(c: Cut) -> &'static str {
     match c {
         Cut::Start => "start",
         Cut::Gap => "gap",
@@ -160,7 +162,7 @@ pub fn label_take(
                     if t < a { a - t } else { t.saturating_sub(b) }
                 };
                 let Some(&(_, _, p)) = list.iter().min_by_key(|s| gap(s)) else { continue };
-                if let Some(marker) = labeling.pieces[p].marker.filter(|_| is_labeled(labeling.pieces[p].verdict)) {
+                if let Some(marker) = labeling.pieces[p].marker.filter(|_| labeling.pieces[p].verdict.is_labeled()) {
                     seen[marker] = Some([m.x_mm, m.y_mm, m.z_mm].map(f64::from));
                 }
             }
@@ -170,7 +172,7 @@ pub fn label_take(
     let count = |v: Verdict| labeling.pieces.iter().filter(|p| p.verdict == v).count();
     let observations: usize = labeling.pieces.iter().map(|p| p.piece.observations.len()).sum();
     let observations_assigned: usize =
-        labeling.pieces.iter().filter(|p| is_labeled(p.verdict)).map(|p| p.piece.observations.len()).sum();
+        labeling.pieces.iter().filter(|p| p.verdict.is_labeled()).map(|p| p.piece.observations.len()).sum();
     let summary = LabelSummary {
         tracks_in: labeling
             .pieces
@@ -196,34 +198,39 @@ pub fn label_take(
     Ok(LabeledTake { assignments, frames: rows, summary })
 }
 
-fn is_labeled(v: Verdict) -> bool {
-    matches!(v, Verdict::Assigned | Verdict::FrameMarker | Verdict::Pinned)
-}
-
 fn assignment_rows(labeling: &Labeling, labeler: &Labeler, mocap: &[MocapFrame]) -> Vec<LabelAssignment> {
+    let at = |t: usize| mocap.get(t).map_or((FrameIndex(t as u64), HostTimeNs(0)), |f| (f.frame, f.host_time_ns));
     labeling
         .pieces
         .iter()
         .enumerate()
-        .map(|(i, l)| {
-            let frame = |t: usize| mocap.get(t).map_or(FrameIndex(t as u64), |f| f.frame);
-            let marker = l.marker.filter(|_| is_labeled(l.verdict));
-            LabelAssignment {
-                piece: i as u32,
-                track_id: l.piece.source_track,
-                cut: cut_name(l.piece.cut).into(),
-                marker: marker.map(|m| m as u32),
-                vertex: marker.and_then(|m| labeler.model().marker_vertices.get(m).copied()),
-                status: status(l.verdict),
-                mean_distance_mm: l.mean_distance_mm,
-                frames_used: l.frames_used as u32,
-                frames: l.piece.observations.len() as u32,
-                first_frame: frame(l.piece.first()),
-                last_frame: frame(l.piece.last()),
-                host_time_ns: mocap.get(l.piece.first()).map_or(HostTimeNs(0), |f| f.host_time_ns),
-            }
-        })
+        .map(|(i, l)| assignment_row(i, l, &labeler.model().marker_vertices, at))
         .collect()
+}
+
+/// The `label_assignments` row of piece `i`; `at` gives a frame index's frame number and
+/// host time.
+pub(crate) fn assignment_row(
+    i: usize,
+    l: &PieceLabel,
+    marker_vertices: &[u32],
+    at: impl Fn(usize) -> (FrameIndex, HostTimeNs),
+) -> LabelAssignment {
+    let marker = l.marker.filter(|_| l.verdict.is_labeled());
+    LabelAssignment {
+        piece: i as u32,
+        track_id: l.piece.source_track,
+        cut: cut_name(l.piece.cut).into(),
+        marker: marker.map(|m| m as u32),
+        vertex: marker.and_then(|m| marker_vertices.get(m).copied()),
+        status: status(l.verdict),
+        mean_distance_mm: l.mean_distance_mm,
+        frames_used: l.frames_used as u32,
+        frames: l.piece.observations.len() as u32,
+        first_frame: at(l.piece.first()).0,
+        last_frame: at(l.piece.last()).0,
+        host_time_ns: at(l.piece.first()).1,
+    }
 }
 
 /// The labeler's settings from the session config's `[label]` section.

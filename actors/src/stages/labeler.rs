@@ -18,7 +18,7 @@ use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel};
 use stretchcap_schemas::streams::{EventKind, LabelAssignment, LabeledFrame, MocapFrame, SyncedFrame};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
-use crate::stages::label_take::{LabelSummary, cut_name, label_take, labeled_row, status};
+use crate::stages::label_take::{LabelSummary, assignment_row, label_take, labeled_row};
 use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
 
 /// Runs CPU-heavy `f` without starving the runtime's other tasks (serial and UDP reads):
@@ -121,31 +121,12 @@ impl Message<Rows<MocapFrame>> for LabelerStage {
                 markers: f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm].map(f64::from))).collect(),
             };
             match heavy(|| labeler.push(&frame)) {
-                Ok(decided) => rows.extend(decided.into_iter().map(|d| {
+                Ok(decided) => {
                     let at = |t: usize| frames.get(t).copied().unwrap_or((FrameIndex(t as u64), HostTimeNs(0)));
-                    let marker = d.label.marker.filter(|_| {
-                        matches!(
-                            d.label.verdict,
-                            stretchcap_label::Verdict::Assigned
-                                | stretchcap_label::Verdict::FrameMarker
-                                | stretchcap_label::Verdict::Pinned
-                        )
-                    });
-                    LabelAssignment {
-                        piece: d.piece as u32,
-                        track_id: d.label.piece.source_track,
-                        cut: cut_name(d.label.piece.cut).into(),
-                        marker: marker.map(|m| m as u32),
-                        vertex: marker.and_then(|m| self.args.model.marker_vertices.get(m).copied()),
-                        status: status(d.label.verdict),
-                        mean_distance_mm: d.label.mean_distance_mm,
-                        frames_used: d.label.frames_used as u32,
-                        frames: d.label.piece.observations.len() as u32,
-                        first_frame: at(d.label.piece.first()).0,
-                        last_frame: at(d.label.piece.last()).0,
-                        host_time_ns: at(d.label.piece.first()).1,
-                    }
-                })),
+                    rows.extend(
+                        decided.iter().map(|d| assignment_row(d.piece, &d.label, &self.args.model.marker_vertices, at)),
+                    );
+                }
                 Err(e) => self.args.stage.emit(EventKind::Error, 1, format!("online labeling: {e}")),
             }
         }

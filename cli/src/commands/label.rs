@@ -161,11 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         serde_json::json!({
             "settings": cfg,
             "corrections_file": args.corrections.as_ref().map(|p| p.display().to_string()),
-            "corrections": {
-                "split": corrections.split.iter().map(|s| serde_json::json!({"track": s.track, "frame": s.frame})).collect::<Vec<_>>(),
-                "pin": corrections.pin.iter().map(|p| serde_json::json!({"track": p.track, "marker": p.marker, "frame": p.frame})).collect::<Vec<_>>(),
-                "reject": corrections.reject.iter().map(|r| serde_json::json!({"track": r.track, "frame": r.frame})).collect::<Vec<_>>(),
-            },
+            "corrections": corrections,
             "summary": summary,
             "stages": status,
         }),
