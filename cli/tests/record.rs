@@ -4,6 +4,8 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
 
+mod common;
+
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -130,36 +132,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
 
     // Synchronized markers against the true markers at the same instant.
     let truth_mocap = StreamReader::<TruthMocapFrame>::open(&truth).unwrap().read_all().unwrap();
-    let room = |f: &TruthMocapFrame, m: usize| -> [f64; 3] {
-        let (r, p) = (&f.limb_to_room, f.markers_mm[m].map(f64::from));
-        [0, 1, 2].map(|i| r[4 * i] * p[0] + r[4 * i + 1] * p[1] + r[4 * i + 2] * p[2] + r[4 * i + 3])
-    };
-    let (mut sum, mut n) = (0.0, 0usize);
-    for f in synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial) {
-        let t = board_world(f.host_time_ns.0);
-        let i = truth_mocap.partition_point(|m| (m.host_time_ns.0 as f64) <= t);
-        let (Some(a), Some(b)) = (i.checked_sub(1).and_then(|j| truth_mocap.get(j)), truth_mocap.get(i)) else {
-            continue;
-        };
-        let u = (t - a.host_time_ns.0 as f64) / (b.host_time_ns.0 - a.host_time_ns.0) as f64;
-        for s in &f.markers {
-            let best = (0..a.markers_mm.len())
-                .map(|m| {
-                    let (p, q) = (room(a, m), room(b, m));
-                    let x = [0, 1, 2].map(|k| p[k] + u * (q[k] - p[k]));
-                    ((x[0] - f64::from(s.x_mm)).powi(2)
-                        + (x[1] - f64::from(s.y_mm)).powi(2)
-                        + (x[2] - f64::from(s.z_mm)).powi(2))
-                    .sqrt()
-                })
-                .fold(f64::INFINITY, f64::min);
-            if best < 10.0 {
-                sum += best;
-                n += 1;
-            }
-        }
-    }
-    let mean = sum / n.max(1) as f64;
+    let (mean, n) = common::synced_marker_error(&synced, &truth_mocap, board_world);
     eprintln!("synchronized markers: mean {mean:.3} mm from the truth over {n} samples");
     assert!(n > 300, "{n} synchronized marker samples");
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");

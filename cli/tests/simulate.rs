@@ -3,6 +3,8 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -113,7 +115,7 @@ fn bad_arguments_are_named_in_the_error() {
 /// cells match the truth, and the synchronized markers sit on the true markers.
 #[test]
 fn replaying_a_simulated_session_recovers_the_truth() {
-    use stretchcap_schemas::streams::{CellFrame, ClockEstimate, SyncQuality, SyncedFrame};
+    use stretchcap_schemas::streams::{CellFrame, ClockEstimate, SyncedFrame};
     let dir = tempfile::tempdir().unwrap();
     let (sim, rep) = (dir.path().join("sim"), dir.path().join("rep"));
     let o = stretchcap(&[
@@ -161,36 +163,7 @@ fn replaying_a_simulated_session_recovers_the_truth() {
 
     let truth_mocap = StreamReader::<TruthMocapFrame>::open(&sim).unwrap().read_all().unwrap();
     let synced = StreamReader::<SyncedFrame>::open(&rep).unwrap().read_all().unwrap();
-    let room = |f: &TruthMocapFrame, m: usize| -> [f64; 3] {
-        let (r, p) = (&f.limb_to_room, f.markers_mm[m].map(f64::from));
-        [0, 1, 2].map(|i| r[4 * i] * p[0] + r[4 * i + 1] * p[1] + r[4 * i + 2] * p[2] + r[4 * i + 3])
-    };
-    let (mut sum, mut n) = (0.0, 0usize);
-    for f in synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial) {
-        let t = f.host_time_ns.0;
-        let i = truth_mocap.partition_point(|m| m.host_time_ns.0 <= t);
-        let (Some(a), Some(b)) = (i.checked_sub(1).and_then(|j| truth_mocap.get(j)), truth_mocap.get(i)) else {
-            continue;
-        };
-        let u = (t - a.host_time_ns.0) as f64 / (b.host_time_ns.0 - a.host_time_ns.0) as f64;
-        for s in &f.markers {
-            let best = (0..a.markers_mm.len())
-                .map(|m| {
-                    let (p, q) = (room(a, m), room(b, m));
-                    let x = [0, 1, 2].map(|k| p[k] + u * (q[k] - p[k]));
-                    ((x[0] - f64::from(s.x_mm)).powi(2)
-                        + (x[1] - f64::from(s.y_mm)).powi(2)
-                        + (x[2] - f64::from(s.z_mm)).powi(2))
-                    .sqrt()
-                })
-                .fold(f64::INFINITY, f64::min);
-            if best < 10.0 {
-                sum += best;
-                n += 1;
-            }
-        }
-    }
-    let mean = sum / n.max(1) as f64;
+    let (mean, n) = common::synced_marker_error(&synced, &truth_mocap, |t| t as f64);
     assert!(n > 300, "{n} synchronized marker samples");
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
 }
