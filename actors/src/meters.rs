@@ -15,13 +15,24 @@ impl Meters {
     /// Adds `n` to counter `name` (created at 0).
     pub fn add(&self, name: &str, n: u64) {
         let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        *map.entry(name.to_string()).or_insert(0.0) += n as f64;
+        // Counted per frame: allocate the name only the first time.
+        match map.get_mut(name) {
+            Some(v) => *v += n as f64,
+            None => {
+                map.insert(name.to_string(), n as f64);
+            }
+        }
     }
 
     /// Sets gauge `name` to `value`.
     pub fn set(&self, name: &str, value: f64) {
         let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        map.insert(name.to_string(), value);
+        match map.get_mut(name) {
+            Some(v) => *v = value,
+            None => {
+                map.insert(name.to_string(), value);
+            }
+        }
     }
 
     /// The current value of `name`, if it was ever touched.
