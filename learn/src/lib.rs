@@ -1,0 +1,26 @@
+//! The capacitance → marker regressor of Glauser et al. 2019, Section 5.2, and the baselines
+//! of its predictor comparison: the MLP (candle), linear regression (faer) and RBF support
+//! vector regression (linfa-svm). Inputs are a round's cell capacitances (pF), outputs the
+//! marker vertices' positions in the sensor's local frame (mm).
+//!
+//! Pure: no async and no file I/O; checkpoints are produced and consumed as bytes.
+
+mod card;
+mod dataset;
+mod error;
+mod linear;
+mod metrics;
+pub mod mlp;
+mod standardize;
+mod svr;
+mod trained;
+
+pub use card::{CARD_VERSION, FitSummary, ModelCard, SensorIdentity};
+pub use dataset::Dataset;
+pub use error::{LearnError, Result};
+pub use linear::LinearRegression;
+pub use metrics::ErrorStats;
+pub use mlp::{EpochReport, MlpConfig, MlpTrainer, TrainerState};
+pub use standardize::Standardizer;
+pub use svr::{SupportVectorRegression, SvrParams, default_grid};
+pub use trained::{ModelKind, Regressor, RegressorMeta, TrainedMlp, safetensors_bytes, tensors_from_bytes};

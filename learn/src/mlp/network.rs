@@ -1,0 +1,182 @@
+//! The network itself: weights as candle variables, forward passes in training and
+//! evaluation mode, named tensors for checkpoints.
+
+use std::collections::HashMap;
+
+use candle_core::{DType, Device, Module, ModuleT, Tensor, Var};
+use candle_nn::{BatchNorm, Linear};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::MlpConfig;
+use crate::error::{LearnError, Result};
+
+/// One hidden block: Linear → ReLU → BatchNorm.
+#[derive(Debug)]
+struct Block {
+    linear: Linear,
+    norm: BatchNorm,
+}
+
+/// The MLP on standardized inputs, producing standardized outputs.
+#[derive(Debug)]
+pub struct Mlp {
+    config: MlpConfig,
+    n_inputs: usize,
+    n_outputs: usize,
+    blocks: Vec<Block>,
+    out: Linear,
+    trainable: Vec<(String, Var)>,
+}
+
+fn uniform(rng: &mut ChaCha8Rng, n: usize, bound: f32) -> Vec<f32> {
+    (0..n).map(|_| rng.random_range(-bound..bound)).collect()
+}
+
+impl Mlp {
+    /// A freshly initialized network: PyTorch's default `Linear` initialization,
+    /// `U(−1/√fan_in, 1/√fan_in)` for weights and biases, drawn from the seed; BatchNorm
+    /// scale 1, shift 0, running mean 0 and variance 1.
+    pub fn new(config: &MlpConfig, n_inputs: usize, n_outputs: usize) -> Result<Mlp> {
+        if config.hidden.iter().any(|&h| h == 0) || n_inputs == 0 || n_outputs == 0 {
+            return Err(LearnError::Setting(format!(
+                "an MLP needs non-zero sizes: {n_inputs} inputs, hidden {:?}, {n_outputs} outputs",
+                config.hidden
+            )));
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let dev = Device::Cpu;
+        let mut tensors = HashMap::new();
+        let mut prev = n_inputs;
+        let mut linear = |name: &str, fan_in: usize, fan_out: usize, rng: &mut ChaCha8Rng| -> Result<()> {
+            let b = 1.0 / (fan_in as f32).sqrt();
+            tensors.insert(
+                format!("{name}.weight"),
+                Tensor::from_vec(uniform(rng, fan_in * fan_out, b), (fan_out, fan_in), &dev)?,
+            );
+            tensors.insert(format!("{name}.bias"), Tensor::from_vec(uniform(rng, fan_out, b), fan_out, &dev)?);
+            Ok(())
+        };
+        for (i, &h) in config.hidden.iter().enumerate() {
+            linear(&format!("hidden.{i}"), prev, h, &mut rng)?;
+            prev = h;
+        }
+        linear("out", prev, n_outputs, &mut rng)?;
+        for (i, &h) in config.hidden.iter().enumerate() {
+            tensors.insert(format!("norm.{i}.weight"), Tensor::ones(h, DType::F32, &dev)?);
+            tensors.insert(format!("norm.{i}.bias"), Tensor::zeros(h, DType::F32, &dev)?);
+            tensors.insert(format!("norm.{i}.running_mean"), Tensor::zeros(h, DType::F32, &dev)?);
+            tensors.insert(format!("norm.{i}.running_var"), Tensor::ones(h, DType::F32, &dev)?);
+        }
+        Mlp::from_tensors(config, n_inputs, n_outputs, &tensors)
+    }
+
+    /// Rebuilds a network from named tensors (as written by [`Mlp::tensors`]).
+    pub fn from_tensors(
+        config: &MlpConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        tensors: &HashMap<String, Tensor>,
+    ) -> Result<Mlp> {
+        let get = |name: String, shape: &[usize]| -> Result<Tensor> {
+            let t = tensors.get(&name).ok_or_else(|| LearnError::Data(format!("the weights lack {name}")))?;
+            if t.dims() != shape {
+                return Err(LearnError::Data(format!("{name} has shape {:?}, the architecture needs {shape:?}", t.dims())));
+            }
+            Ok(t.to_dtype(DType::F32)?)
+        };
+        let mut trainable = Vec::new();
+        let mut var = |name: String, shape: &[usize]| -> Result<Tensor> {
+            let v = Var::from_tensor(&get(name.clone(), shape)?)?;
+            let t = v.as_tensor().clone();
+            trainable.push((name, v));
+            Ok(t)
+        };
+        let mut blocks = Vec::new();
+        let mut prev = n_inputs;
+        for (i, &h) in config.hidden.iter().enumerate() {
+            let linear =
+                Linear::new(var(format!("hidden.{i}.weight"), &[h, prev])?, Some(var(format!("hidden.{i}.bias"), &[h])?));
+            let weight = var(format!("norm.{i}.weight"), &[h])?;
+            let bias = var(format!("norm.{i}.bias"), &[h])?;
+            let norm = BatchNorm::new_with_momentum(
+                h,
+                get(format!("norm.{i}.running_mean"), &[h])?,
+                get(format!("norm.{i}.running_var"), &[h])?,
+                weight,
+                bias,
+                config.batch_norm_eps,
+                config.batch_norm_momentum,
+            )?;
+            blocks.push(Block { linear, norm });
+            prev = h;
+        }
+        let out = Linear::new(var("out.weight".into(), &[n_outputs, prev])?, Some(var("out.bias".into(), &[n_outputs])?));
+        Ok(Mlp { config: config.clone(), n_inputs, n_outputs, blocks, out, trainable })
+    }
+
+    /// The architecture and training settings.
+    pub fn config(&self) -> &MlpConfig {
+        &self.config
+    }
+
+    /// Number of inputs.
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+
+    /// Number of outputs.
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+
+    /// The trainable variables (linear weights and biases, BatchNorm scales and shifts).
+    pub fn trainable(&self) -> Vec<Var> {
+        self.trainable.iter().map(|(_, v)| v.clone()).collect()
+    }
+
+    /// Forward pass on a `[rows, n_inputs]` tensor; `train` uses batch statistics and
+    /// updates the running ones.
+    pub fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        let mut h = x.clone();
+        for b in &self.blocks {
+            h = b.norm.forward_t(&b.linear.forward(&h)?.relu()?, train)?;
+        }
+        Ok(self.out.forward(&h)?)
+    }
+
+    /// Evaluation-mode outputs for row-major standardized inputs.
+    pub fn predict_standardized(&self, inputs: &[f32]) -> Result<Vec<f32>> {
+        let rows = inputs.len() / self.n_inputs;
+        if rows * self.n_inputs != inputs.len() {
+            return Err(LearnError::Data(format!(
+                "{} input values is not a whole number of {}-cell rows",
+                inputs.len(),
+                self.n_inputs
+            )));
+        }
+        if rows == 0 {
+            return Ok(Vec::new());
+        }
+        let x = Tensor::from_slice(inputs, (rows, self.n_inputs), &Device::Cpu)?;
+        Ok(self.forward(&x, false)?.flatten_all()?.to_vec1::<f32>()?)
+    }
+
+    /// Every tensor by name: the trainable ones and BatchNorm's running statistics.
+    pub fn tensors(&self) -> Vec<(String, Tensor)> {
+        let mut out: Vec<(String, Tensor)> =
+            self.trainable.iter().map(|(n, v)| (n.clone(), v.as_tensor().detach())).collect();
+        for (i, b) in self.blocks.iter().enumerate() {
+            out.push((format!("norm.{i}.running_mean"), b.norm.running_mean().detach()));
+            out.push((format!("norm.{i}.running_var"), b.norm.running_var().detach()));
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        out
+    }
+
+    /// A deep copy of every tensor (for keeping the best epoch's weights).
+    pub fn snapshot(&self) -> Result<HashMap<String, Tensor>> {
+        self.tensors().into_iter().map(|(n, t)| Ok((n, t.copy()?))).collect()
+    }
+}
