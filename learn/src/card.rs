@@ -75,11 +75,7 @@ impl ModelCard {
             ));
         }
         if mine.markers_sha256 != sensor.markers_sha256 {
-            diffs.push(format!(
-                "marker set {} vs {}",
-                short(&mine.markers_sha256),
-                short(&sensor.markers_sha256)
-            ));
+            diffs.push(format!("marker set {} vs {}", short(&mine.markers_sha256), short(&sensor.markers_sha256)));
         }
         if mine.cells != sensor.cells || mine.markers != sensor.markers {
             diffs.push(format!(
@@ -90,10 +86,7 @@ impl ModelCard {
         if diffs.is_empty() {
             Ok(())
         } else {
-            Err(LearnError::Incompatible(format!(
-                "the model was trained for another sensor: {}",
-                diffs.join("; ")
-            )))
+            Err(LearnError::Incompatible(format!("the model was trained for another sensor: {}", diffs.join("; "))))
         }
     }
 }

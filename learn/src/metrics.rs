@@ -29,7 +29,11 @@ impl ErrorStats {
     /// only markers flagged observed.
     pub fn compute(predicted: &[f32], targets: &[f32], observed: &[bool], n_markers: usize) -> Result<ErrorStats> {
         let o = 3 * n_markers;
-        if predicted.len() != targets.len() || o == 0 || targets.len() % o != 0 || observed.len() * 3 != targets.len() {
+        if predicted.len() != targets.len()
+            || o == 0
+            || !targets.len().is_multiple_of(o)
+            || observed.len() * 3 != targets.len()
+        {
             return Err(LearnError::Data(format!(
                 "error statistics: {} predicted values, {} targets, {} flags for {n_markers} markers",
                 predicted.len(),

@@ -15,7 +15,7 @@ pub struct Standardizer {
 impl Standardizer {
     /// Fits each of `dim` columns of the row-major `rows`.
     pub fn fit(rows: &[f32], dim: usize) -> Standardizer {
-        let n = if dim == 0 { 0 } else { rows.len() / dim };
+        let n = rows.len().checked_div(dim).unwrap_or(0);
         let mut mean = vec![0f64; dim];
         let mut sq = vec![0f64; dim];
         for r in rows.chunks_exact(dim.max(1)) {
@@ -44,7 +44,7 @@ impl Standardizer {
     /// is not blown up and every column's error keeps its weight in mm.
     pub fn fit_common_scale(rows: &[f32], dim: usize) -> Standardizer {
         let per_column = Standardizer::fit(rows, dim);
-        let n = if dim == 0 { 0 } else { rows.len() / dim };
+        let n = rows.len().checked_div(dim).unwrap_or(0);
         let mut sq = 0f64;
         for r in rows.chunks_exact(dim.max(1)) {
             for (j, &v) in r.iter().enumerate() {

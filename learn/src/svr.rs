@@ -26,17 +26,24 @@ pub struct SvrParams {
 }
 
 /// The candidates tried when none are given: `γ` around `1/s` (standardized inputs put two
-/// rows about `2s` apart in squared distance) and `C` over two decades.
+/// rows about `2s` apart in squared distance; scikit-learn's `gamma="scale"` is `1/s`) and
+/// `C` of 1 and 10; ε = 0.1 as scikit-learn's default. `C` = 100 was left out: on 2,342
+/// elbow rows one fit took 345 s against 56 s at `C` = 10, and on 785 rows it won at none of
+/// γ ∈ {¼, 1, 4}/s, where γ = 4/s won at `C` = 1.
 pub fn default_grid(n_inputs: usize) -> Vec<SvrParams> {
     let base = 1.0 / n_inputs.max(1) as f64;
     let mut grid = Vec::new();
-    for g in [0.25, 1.0, 4.0] {
-        for c in [1.0, 10.0, 100.0] {
-            grid.push(SvrParams { c, epsilon: 0.05, gamma: g * base });
+    for g in [1.0, 4.0] {
+        for c in [1.0, 10.0] {
+            grid.push(SvrParams { c, epsilon: 0.1, gamma: g * base });
         }
     }
     grid
 }
+
+/// Training rows the SVR candidates are fitted on when tuning (the winner is refitted on
+/// all rows).
+pub const TUNE_ROWS: usize = 1000;
 
 /// A fitted multi-output RBF SVR.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -96,20 +103,29 @@ impl SupportVectorRegression {
         Ok(SupportVectorRegression { inputs, targets, params, support, coef, rho: fits.iter().map(|f| f.1).collect() })
     }
 
-    /// Fits each candidate on `train` and keeps the one with the lowest mean marker error on
-    /// `validation`; returns it with every candidate's validation error.
+    /// Fits each candidate and keeps the one with the lowest mean marker error on
+    /// `validation`, then refits it on all of `train`; returns it with every candidate's
+    /// validation error. Candidates are fitted on at most `tune_rows` training rows (every
+    /// k-th, so all of the session's time is covered): linfa's SMO builds the kernel anew for
+    /// every output, and a fit on all rows at large `C` takes minutes. `on_candidate` hears of
+    /// each candidate as it is done (its index, setting and error).
     pub fn fit_tuned(
         train: &Dataset,
         validation: &Dataset,
         grid: &[SvrParams],
+        tune_rows: usize,
+        mut on_candidate: impl FnMut(usize, SvrParams, f64),
     ) -> Result<(SupportVectorRegression, Vec<(SvrParams, f64)>)> {
         if validation.is_empty() {
             return Err(LearnError::Data("SVR tuning needs validation rows".into()));
         }
+        let step = train.len().div_ceil(tune_rows.max(2));
+        let sub = (step > 1).then(|| train.subset(&(0..train.len()).step_by(step).collect::<Vec<_>>()));
+        let tune_on = sub.as_ref().unwrap_or(train);
         let mut best: Option<(SupportVectorRegression, f64)> = None;
         let mut tried = Vec::new();
-        for &p in grid {
-            let m = SupportVectorRegression::fit(train, p)?;
+        for (i, &p) in grid.iter().enumerate() {
+            let m = SupportVectorRegression::fit(tune_on, p)?;
             let e = ErrorStats::compute(
                 &m.predict(&validation.inputs),
                 &validation.targets,
@@ -118,11 +134,14 @@ impl SupportVectorRegression {
             )?
             .mean_mm;
             tried.push((p, e));
+            on_candidate(i, p, e);
             if best.as_ref().is_none_or(|(_, b)| e < *b) {
                 best = Some((m, e));
             }
         }
-        best.map(|(m, _)| (m, tried)).ok_or_else(|| LearnError::Setting("SVR tuning needs at least one candidate".into()))
+        let (model, _) = best.ok_or_else(|| LearnError::Setting("SVR tuning needs at least one candidate".into()))?;
+        let model = if sub.is_some() { SupportVectorRegression::fit(train, model.params)? } else { model };
+        Ok((model, tried))
     }
 
     /// Number of support rows.
@@ -195,7 +214,7 @@ mod tests {
     fn a_smooth_nonlinear_target_is_fitted_and_tuning_picks_the_best() {
         let d = wave(300);
         let (train, val) = d.split_by_time(0.2).unwrap();
-        let (m, tried) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2)).unwrap();
+        let (m, tried) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 100, |_, _, _| {}).unwrap();
         let best = tried.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
         let e = ErrorStats::compute(&m.predict(&val.inputs), &val.targets, &val.observed, 1).unwrap();
         assert!((e.mean_mm - best).abs() < 1e-9);

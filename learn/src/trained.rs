@@ -148,7 +148,7 @@ impl Regressor {
     /// Predicts row-major marker coordinates (mm) for row-major raw cell values (pF).
     pub fn predict(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let d = self.n_inputs();
-        if d == 0 || inputs.len() % d != 0 {
+        if d == 0 || !inputs.len().is_multiple_of(d) {
             return Err(LearnError::Data(format!(
                 "{} input values is not a whole number of {d}-cell rows",
                 inputs.len()
@@ -214,7 +214,8 @@ impl Regressor {
         }
         Ok(match meta.kind {
             ModelKind::Mlp => {
-                let config = meta.mlp.clone().ok_or_else(|| LearnError::Data("an MLP without its architecture".into()))?;
+                let config =
+                    meta.mlp.clone().ok_or_else(|| LearnError::Data("an MLP without its architecture".into()))?;
                 Regressor::Mlp(TrainedMlp {
                     net: Mlp::from_tensors(&config, ni, no, tensors)?,
                     inputs: meta.inputs.clone(),

@@ -4,9 +4,7 @@
 
 use candle_core::{Device, Tensor, Var};
 use stretchcap_learn::mlp::{Adam, AdamParams};
-use stretchcap_learn::{
-    Dataset, ErrorStats, MlpConfig, MlpTrainer, Regressor, safetensors_bytes, tensors_from_bytes,
-};
+use stretchcap_learn::{Dataset, ErrorStats, MlpConfig, MlpTrainer, Regressor, safetensors_bytes, tensors_from_bytes};
 
 /// A nonlinear map from 6 "cells" to 2 "markers" (6 outputs), rows in time order.
 fn toy(rows: u64, phase: f32) -> Dataset {
@@ -148,7 +146,8 @@ fn the_fused_adam_step_equals_the_textbook_one() {
     let mut grads_seen = Vec::new();
     for _ in 0..5 {
         // loss = Σ (p − 1)³ / 3 → gradient (p − 1)², a non-trivial function of the parameters.
-        let loss = (var.as_tensor() - 1.0).unwrap().powf(3.0).unwrap().sum_all().unwrap().affine(1.0 / 3.0, 0.0).unwrap();
+        let loss =
+            (var.as_tensor() - 1.0).unwrap().powf(3.0).unwrap().sum_all().unwrap().affine(1.0 / 3.0, 0.0).unwrap();
         let grads = loss.backward().unwrap();
         grads_seen.push(grads.get(var.as_tensor()).unwrap().to_vec1::<f32>().unwrap());
         adam.step(&grads).unwrap();

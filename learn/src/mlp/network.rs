@@ -39,7 +39,7 @@ impl Mlp {
     /// `U(−1/√fan_in, 1/√fan_in)` for weights and biases, drawn from the seed; BatchNorm
     /// scale 1, shift 0, running mean 0 and variance 1.
     pub fn new(config: &MlpConfig, n_inputs: usize, n_outputs: usize) -> Result<Mlp> {
-        if config.hidden.iter().any(|&h| h == 0) || n_inputs == 0 || n_outputs == 0 {
+        if config.hidden.contains(&0) || n_inputs == 0 || n_outputs == 0 {
             return Err(LearnError::Setting(format!(
                 "an MLP needs non-zero sizes: {n_inputs} inputs, hidden {:?}, {n_outputs} outputs",
                 config.hidden
@@ -82,7 +82,10 @@ impl Mlp {
         let get = |name: String, shape: &[usize]| -> Result<Tensor> {
             let t = tensors.get(&name).ok_or_else(|| LearnError::Data(format!("the weights lack {name}")))?;
             if t.dims() != shape {
-                return Err(LearnError::Data(format!("{name} has shape {:?}, the architecture needs {shape:?}", t.dims())));
+                return Err(LearnError::Data(format!(
+                    "{name} has shape {:?}, the architecture needs {shape:?}",
+                    t.dims()
+                )));
             }
             Ok(t.to_dtype(DType::F32)?)
         };
@@ -96,8 +99,10 @@ impl Mlp {
         let mut blocks = Vec::new();
         let mut prev = n_inputs;
         for (i, &h) in config.hidden.iter().enumerate() {
-            let linear =
-                Linear::new(var(format!("hidden.{i}.weight"), &[h, prev])?, Some(var(format!("hidden.{i}.bias"), &[h])?));
+            let linear = Linear::new(
+                var(format!("hidden.{i}.weight"), &[h, prev])?,
+                Some(var(format!("hidden.{i}.bias"), &[h])?),
+            );
             let weight = var(format!("norm.{i}.weight"), &[h])?;
             let bias = var(format!("norm.{i}.bias"), &[h])?;
             let norm = BatchNorm::new_with_momentum(
@@ -112,7 +117,8 @@ impl Mlp {
             blocks.push(Block { linear, norm });
             prev = h;
         }
-        let out = Linear::new(var("out.weight".into(), &[n_outputs, prev])?, Some(var("out.bias".into(), &[n_outputs])?));
+        let out =
+            Linear::new(var("out.weight".into(), &[n_outputs, prev])?, Some(var("out.bias".into(), &[n_outputs])?));
         Ok(Mlp { config: config.clone(), n_inputs, n_outputs, blocks, out, trainable })
     }
 

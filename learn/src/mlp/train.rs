@@ -23,7 +23,7 @@ pub struct EpochReport {
     pub epoch: usize,
     /// Optimizer steps so far.
     pub steps: u64,
-    /// Mean training loss over the epoch's batches (MSE on scaled targets).
+    /// Mean training loss over the epoch's batches (MSE on scaled targets, measured markers).
     pub train_loss: f64,
     /// Validation loss (same units; the training loss when there is no validation set).
     pub validation_loss: f64,
@@ -56,12 +56,19 @@ pub struct MlpTrainer {
     targets: Standardizer,
     train_x: Vec<f32>,
     train_y: Vec<f32>,
+    train_mask: Vec<f32>,
     validation: Dataset,
     val_x: Vec<f32>,
     net: Mlp,
     adam: Adam,
     state: TrainerState,
     best: Option<HashMap<String, Tensor>>,
+}
+
+/// Per-output loss weights: 1 for a measured marker's coordinates, 0 for a filled one (the
+/// labeler's proxy guess is not a measurement to fit).
+fn mask(d: &Dataset) -> Vec<f32> {
+    d.observed.iter().flat_map(|&o| [f32::from(u8::from(o)); 3]).collect()
 }
 
 /// Rows per evaluation-mode forward pass.
@@ -75,9 +82,13 @@ impl MlpTrainer {
             return Err(LearnError::Data(format!("the MLP needs at least two training rows, got {}", train.len())));
         }
         if config.batch_size < 2 {
-            return Err(LearnError::Setting(format!("batch size must be at least 2 (BatchNorm), got {}", config.batch_size)));
+            return Err(LearnError::Setting(format!(
+                "batch size must be at least 2 (BatchNorm), got {}",
+                config.batch_size
+            )));
         }
-        if validation.len() > 0 && (validation.n_inputs != train.n_inputs || validation.n_markers != train.n_markers) {
+        if !validation.is_empty() && (validation.n_inputs != train.n_inputs || validation.n_markers != train.n_markers)
+        {
             return Err(LearnError::Data("training and validation rows have different sizes".into()));
         }
         let inputs = Standardizer::fit(&train.inputs, train.n_inputs);
@@ -87,6 +98,7 @@ impl MlpTrainer {
         Ok(MlpTrainer {
             train_x: inputs.applied(&train.inputs),
             train_y: targets.applied(&train.targets),
+            train_mask: mask(train),
             val_x: inputs.applied(&validation.inputs),
             validation: validation.clone(),
             inputs,
@@ -158,28 +170,29 @@ impl MlpTrainer {
         let epoch = self.state.epoch + 1;
         let mut loss_sum = 0.0;
         let batches = self.batches(epoch);
-        let mut x = Vec::new();
-        let mut y = Vec::new();
+        let (mut x, mut y, mut w) = (Vec::new(), Vec::new(), Vec::new());
         for rows in &batches {
             x.clear();
             y.clear();
+            w.clear();
             for &r in rows {
                 x.extend_from_slice(&self.train_x[r * ni..(r + 1) * ni]);
                 y.extend_from_slice(&self.train_y[r * no..(r + 1) * no]);
+                w.extend_from_slice(&self.train_mask[r * no..(r + 1) * no]);
             }
+            let weight = w.iter().sum::<f32>().max(1.0);
             let xt = Tensor::from_slice(&x, (rows.len(), ni), &Device::Cpu)?;
             let yt = Tensor::from_slice(&y, (rows.len(), no), &Device::Cpu)?;
-            let loss = (self.net.forward(&xt, true)? - yt)?.sqr()?.mean_all()?;
+            let wt = Tensor::from_slice(&w, (rows.len(), no), &Device::Cpu)?;
+            let loss =
+                ((self.net.forward(&xt, true)? - yt)?.sqr()? * wt)?.sum_all()?.affine(1.0 / f64::from(weight), 0.0)?;
             let grads = loss.backward()?;
             self.adam.step(&grads)?;
             loss_sum += f64::from(loss.to_scalar::<f32>()?);
         }
         let train_loss = loss_sum / batches.len().max(1) as f64;
-        let (validation_loss, validation_mean_mm) = if self.validation.is_empty() {
-            (train_loss, f64::NAN)
-        } else {
-            self.validate()?
-        };
+        let (validation_loss, validation_mean_mm) =
+            if self.validation.is_empty() { (train_loss, f64::NAN) } else { self.validate()? };
         self.state.epoch = epoch;
         self.state.steps = self.adam.steps();
         if validation_loss < self.state.best_validation_loss || self.state.best_epoch == 0 {
@@ -206,11 +219,14 @@ impl MlpTrainer {
             pred.extend(self.net.predict_standardized(chunk)?);
         }
         let scaled_truth = self.targets.applied(&self.validation.targets);
-        let mse = pred.iter().zip(&scaled_truth).map(|(a, b)| f64::from(a - b).powi(2)).sum::<f64>()
-            / pred.len().max(1) as f64;
+        let w = mask(&self.validation);
+        let mse =
+            pred.iter().zip(&scaled_truth).zip(&w).map(|((a, b), w)| f64::from(w * (a - b) * (a - b))).sum::<f64>()
+                / f64::from(w.iter().sum::<f32>().max(1.0));
         self.targets.invert(&mut pred);
-        let mm = ErrorStats::compute(&pred, &self.validation.targets, &self.validation.observed, self.validation.n_markers)?
-            .mean_mm;
+        let mm =
+            ErrorStats::compute(&pred, &self.validation.targets, &self.validation.observed, self.validation.n_markers)?
+                .mean_mm;
         Ok((mse, mm))
     }
 
