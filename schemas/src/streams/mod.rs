@@ -10,6 +10,7 @@ mod mocap;
 mod predictions;
 mod raw;
 mod synced;
+mod training;
 mod truth;
 
 pub use board::BoardReading;
@@ -22,6 +23,7 @@ pub use mocap::{MocapFrame, MocapMarker};
 pub use predictions::ModelPrediction;
 pub use raw::{RawDatagram, RawSerialChunk};
 pub use synced::{SyncQuality, SyncedFrame, SyncedMarker};
+pub use training::TrainingEpoch;
 pub use truth::{TruthClock, TruthFault, TruthMocapFrame, TruthRound, TruthTrack};
 
 #[cfg(test)]

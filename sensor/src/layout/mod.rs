@@ -1,6 +1,7 @@
 //! A validated layout: strips, cells, markers and topology.
 
 pub mod geometry;
+mod identity;
 pub mod spec;
 
 use geo::{Area, BooleanOps, MultiPolygon, Polygon};
