@@ -31,6 +31,7 @@ mod supervisor;
 
 pub mod emulators;
 pub mod graph;
+pub mod model_files;
 pub mod stages;
 
 pub use edge::{Edge, EdgeStats};

@@ -12,3 +12,5 @@ pub mod natnet_source;
 pub mod replay_source;
 pub mod serial_source;
 pub mod synchronizer;
+pub mod trainer;
+pub mod training_data;
