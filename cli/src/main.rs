@@ -24,6 +24,13 @@ enum Command {
     Layout(commands::layout::LayoutCommand),
     /// Label a session's mocap tracks with the sensor's marker vertices (elastic proxies).
     Label(commands::label::Args),
+    /// Train a regressor (MLP, linear, SVR) from cell capacitances to marker positions.
+    Train(commands::train::Args),
+    /// A trained model's marker error on a labeled session.
+    Eval(commands::eval::Args),
+    /// The paper's tables regenerated on simulated sessions.
+    #[command(subcommand)]
+    Study(commands::study::StudyCommand),
     /// Mesh tools: deform a mesh by moving some of its vertices.
     #[command(subcommand)]
     Mesh(commands::mesh::MeshCommand),
@@ -58,6 +65,9 @@ fn main() -> std::process::ExitCode {
         Command::Config(cmd) => commands::config::run(cmd),
         Command::Layout(cmd) => commands::layout::run(cmd),
         Command::Label(args) => commands::label::run(args),
+        Command::Train(args) => commands::train::run(args),
+        Command::Eval(args) => commands::eval::run(args),
+        Command::Study(cmd) => commands::study::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),

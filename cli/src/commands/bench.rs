@@ -78,6 +78,9 @@ pub enum BenchCommand {
         #[arg(long)]
         verbose: bool,
     },
+    /// The paper-size MLP: a training step (and its optimizer share), an epoch of 8,800
+    /// rows, batch-1 inference latency.
+    Train(crate::commands::bench_train::Args),
     /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
     /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
     Deform {
@@ -100,6 +103,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Label { scenario, frames, dropouts_per_min, seed, verbose } => {
             crate::commands::bench_label::label(&scenario, frames, dropouts_per_min, seed, verbose)
         }
+        BenchCommand::Train(a) => crate::commands::bench_train::run(a),
         BenchCommand::Deform { scenario, iterations } => crate::commands::bench_label::deform(&scenario, iterations),
     }
 }

@@ -26,6 +26,9 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Print nothing.
+    #[arg(long)]
+    quiet: bool,
     /// Corrections to apply first (TOML: `[[split]]`, `[[pin]]`, `[[reject]]`; see
     /// docs/labeling.md).
     #[arg(long)]
@@ -170,7 +173,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(report) = &args.report {
         write_report(dir, report, model.marker_vertices.len(), mocap.len() as u64)?;
     }
-    if args.json {
+    if args.quiet {
+        // Nothing to print.
+    } else if args.json {
         let mut v = serde_json::to_value(&summary)?;
         v["seconds"] = seconds.into();
         println!("{}", serde_json::to_string_pretty(&v)?);

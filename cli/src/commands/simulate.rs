@@ -35,6 +35,9 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs `simulate`.
@@ -51,7 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: built.params.start_ns };
     let session = Session::create(&args.out, built.config_json(), anchors, policy)
         .with_context(|| format!("creating session {}", args.out.display()))?;
-    let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(1000) };
+    let bar = if args.json || args.quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {percent}% ({elapsed} wall)")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -84,7 +87,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (replayed, stages) = derive(&session, &built).context("deriving cells and synchronized frames")?;
     let status = serde_json::json!({ "simulation": summary, "c3d": c3d, "derived": replayed, "stages": stages });
     session.close(status.clone()).context("closing the session")?;
-    if args.json {
+    if args.quiet {
+        // Nothing to print.
+    } else if args.json {
         println!("{}", serde_json::to_string_pretty(&status)?);
     } else {
         println!(
