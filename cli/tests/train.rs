@@ -120,8 +120,10 @@ fn every_model_trains_evaluates_and_a_killed_mlp_run_resumes_exactly() {
     );
 
     // A model of the 92-cell sleeve refuses the 6-cell patch.
-    let other = labeled(&tmp.path().join("other"), "poke", "20", "5");
-    let o = stretchcap(&["eval", tmp.path().join("m-linear").to_str().unwrap(), "--session", &other, "--json"]);
+    let other = tmp.path().join("other");
+    let other = other.to_str().unwrap();
+    ok(&stretchcap(&["simulate", "--scenario", "poke", "--duration", "10", "--no-c3d", "--quiet", "--out", other]));
+    let o = stretchcap(&["eval", tmp.path().join("m-linear").to_str().unwrap(), "--session", other, "--json"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("trained for another sensor") && err.contains("layout"), "{err}");

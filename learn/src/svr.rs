@@ -214,10 +214,16 @@ mod tests {
     fn a_smooth_nonlinear_target_is_fitted_and_tuning_picks_the_best() {
         let d = wave(300);
         let (train, val) = d.split_by_time(0.2).unwrap();
-        let (m, tried) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 100, |_, _, _| {}).unwrap();
+        // Tuned on all rows, the model kept is the best candidate itself.
+        let (m, tried) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 1000, |_, _, _| {}).unwrap();
         let best = tried.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
         let e = ErrorStats::compute(&m.predict(&val.inputs), &val.targets, &val.observed, 1).unwrap();
         assert!((e.mean_mm - best).abs() < 1e-9);
+        // Tuned on a third of the rows, the winner is refitted on all of them.
+        let (m, _) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 80, |_, _, _| {}).unwrap();
+        let refit = SupportVectorRegression::fit(&train, m.params).unwrap();
+        assert_eq!(m.predict(&val.inputs), refit.predict(&val.inputs), "the winner is refitted on all rows");
+        let e = ErrorStats::compute(&m.predict(&val.inputs), &val.targets, &val.observed, 1).unwrap();
         assert!(e.mean_mm < 0.5, "validation error {} mm on a target spanning ±5", e.mean_mm);
     }
 }

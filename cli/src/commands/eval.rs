@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use stretchcap_actors::model_files::{LoadedModel, load_model};
-use stretchcap_actors::stages::training_data::load_training_set;
+use stretchcap_actors::stages::training_data::{load_training_set, sensor_identity, session_layout};
 use stretchcap_learn::ErrorStats;
 use stretchcap_schemas::streams::SyncedFrame;
-use stretchcap_sessions::StreamReader;
+use stretchcap_sessions::{Manifest, StreamReader};
 
 use crate::commands::plot::{PALETTE, Series, line_chart};
 
@@ -42,8 +42,10 @@ pub struct Evaluation {
 
 /// Evaluates a loaded model on a session.
 pub fn evaluate(model: &LoadedModel, session: &Path) -> anyhow::Result<Evaluation> {
+    let manifest = Manifest::read(session).with_context(|| format!("reading {}", session.display()))?;
+    let sensor = sensor_identity(&session_layout(session, &manifest)?);
+    model.card.check_sensor(&sensor).with_context(|| format!("evaluating on {}", session.display()))?;
     let set = load_training_set(&[session.to_path_buf()])?;
-    model.card.check_sensor(&set.sensor).with_context(|| format!("evaluating on {}", session.display()))?;
     let rows = &set.rows;
     let predicted = model.regressor.predict(&rows.inputs)?;
     let stats = ErrorStats::compute(&predicted, &rows.targets, &rows.observed, rows.n_markers)?;
