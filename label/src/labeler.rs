@@ -325,7 +325,9 @@ impl Labeler {
     /// Finds the anchor among frames `start..start + anchor_frames`; see the module docs.
     /// A frame is used only if one mapping of the frame markers explains all but two of its
     /// markers and no other mapping explains as many about as well (a layout with a
-    /// symmetric marker pattern, seen from one side, can be matched more than one way).
+    /// symmetric marker pattern, seen from one side, can be matched more than one way). Or,
+    /// as the paper starts, a frame where corrections pin the three frame markers' tracks:
+    /// the rest of that frame is then matched through proxies fitted to them.
     pub(crate) fn anchor(
         &mut self,
         start: usize,
@@ -339,14 +341,13 @@ impl Labeler {
         let rest = self.rest_markers();
         let n_markers = rest.len();
         let fm = self.model.frame_markers;
-        let tri = fm.map(|m| rest[m]);
-        let side = |a: [f64; 3], b: [f64; 3]| dist(a, b);
-        let rest_sides = [side(tri[0], tri[1]), side(tri[1], tri[2]), side(tri[0], tri[2])];
         // Candidate frames: most markers first, then earliest.
         let end = per_frame.len().min(start + self.params.anchor_frames.max(1));
         let window = end.saturating_sub(start);
         let mut order: Vec<usize> = (start..end).collect();
-        order.sort_by_key(|&t| (std::cmp::Reverse(per_frame[t].len()), t));
+        // Frames where corrections pin all three frame markers come first.
+        let by_hand_at = |t: usize| fm.iter().all(|&m| frame_labels[t].iter().any(|&(_, k)| k == m));
+        order.sort_by_key(|&t| (std::cmp::Reverse((by_hand_at(t), per_frame[t].len())), t));
         for &t in order.iter().take(8) {
             // Pieces a correction settled stay as they are; markers pinned here are taken.
             let obs: Vec<(usize, [f64; 3])> = per_frame[t].iter().copied().filter(|&(p, _)| !settled[p]).collect();
@@ -354,61 +355,18 @@ impl Labeler {
             for &(_, m) in &frame_labels[t] {
                 pinned[m] = true;
             }
-            if obs.len() < 3 || fm.iter().any(|&m| pinned[m]) {
+            // The paper's start: the user matched the three frame markers' tracks by hand
+            // (corrections pin them); the rest of this frame follows from them.
+            let by_hand = fm.iter().all(|&m| pinned[m]);
+            if !by_hand && (obs.len() < 3 || fm.iter().any(|&m| pinned[m])) {
                 continue;
             }
-            // (markers explained, their summed residual, the triple) of every candidate
-            let mut candidates: Vec<(usize, f64, [usize; 3])> = Vec::new();
-            for a in 0..obs.len() {
-                for b in 0..obs.len() {
-                    for c in 0..obs.len() {
-                        if a == b || b == c || a == c {
-                            continue;
-                        }
-                        let (pa, pb, pc) = (obs[a].1, obs[b].1, obs[c].1);
-                        let sides = [side(pa, pb), side(pb, pc), side(pa, pc)];
-                        if sides.iter().zip(&rest_sides).any(|(s, r)| (s - r).abs() > tau) {
-                            continue;
-                        }
-                        let rigid = procrustes(&tri, &[pa, pb, pc]);
-                        if [pa, pb, pc].iter().zip(&tri).any(|(o, r)| dist(*o, rigid.apply(*r)) > tau) {
-                            continue;
-                        }
-                        let moved: Vec<[f64; 3]> = rest.iter().map(|&r| rigid.apply(r)).collect();
-                        let mut pieces_taken = vec![false; obs.len()];
-                        let mut markers_taken = pinned.clone();
-                        for (k, &m) in [a, b, c].iter().zip(&fm) {
-                            pieces_taken[*k] = true;
-                            markers_taken[m] = true;
-                        }
-                        let mut pairs = Vec::new();
-                        for (k, &(_, o)) in obs.iter().enumerate() {
-                            if pieces_taken[k] {
-                                continue;
-                            }
-                            for (m, &q) in moved.iter().enumerate() {
-                                let d = dist(o, q);
-                                if d < tau && !markers_taken[m] {
-                                    pairs.push((k, m, d));
-                                }
-                            }
-                        }
-                        let matched = greedy(pairs, &mut pieces_taken, &mut markers_taken);
-                        let residual: f64 = matched.iter().map(|x| x.2).sum();
-                        candidates.push((matched.len(), residual, [a, b, c]));
-                    }
-                }
-            }
-            candidates.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.total_cmp(&y.1)));
-            let Some(&(explained, residual, triple)) = candidates.first() else { continue };
-            if explained + 3 + 2 < obs.len() {
-                continue;
-            }
-            let rival = candidates.iter().skip(1).find(|c| c.2 != triple);
-            // "About as well": within 1.5× the residual, plus a slack of 0.3 τ for a near-perfect fit.
-            if rival.is_some_and(|r| r.0 == explained && r.1 < 1.5 * residual + 0.3 * tau) {
-                continue;
-            }
+            let triple: Vec<usize> = if by_hand {
+                Vec::new()
+            } else {
+                let Some(triple) = self.frame_marker_triple(&obs, &rest, &pinned) else { continue };
+                triple.to_vec()
+            };
             // The frame markers, then the rest refined by proxies fitted to what is labeled.
             let mut assigned: Vec<(usize, usize, f64)> = triple.iter().zip(&fm).map(|(&k, &m)| (k, m, 0.0)).collect();
             let pinned_seen = Self::labeled_at(t, per_frame, frame_labels);
@@ -457,7 +415,7 @@ impl Labeler {
                     continue;
                 }
                 let l = &mut labels[piece];
-                l.verdict = if n < 3 { Verdict::FrameMarker } else { Verdict::Assigned };
+                l.verdict = if n < triple.len() { Verdict::FrameMarker } else { Verdict::Assigned };
                 l.marker = Some(m);
                 l.mean_distance_mm = d;
                 l.frames_used = 1;
@@ -470,6 +428,70 @@ impl Labeler {
             return Ok(t);
         }
         Err(LabelError::NoAnchor(window))
+    }
+
+    /// The automatic start: the triple of frame `obs` that, mapped onto the rest triangle of
+    /// the frame markers, explains all but two of the frame's markers, with no other mapping
+    /// explaining as many about as well. `None` when there is no such triple.
+    fn frame_marker_triple(&self, obs: &[(usize, [f64; 3])], rest: &[[f64; 3]], pinned: &[bool]) -> Option<[usize; 3]> {
+        let tau = self.params.threshold_mm;
+        let fm = self.model.frame_markers;
+        let tri = fm.map(|m| rest[m]);
+        let side = |a: [f64; 3], b: [f64; 3]| dist(a, b);
+        let rest_sides = [side(tri[0], tri[1]), side(tri[1], tri[2]), side(tri[0], tri[2])];
+        // (markers explained, their summed residual, the triple) of every candidate
+        let mut candidates: Vec<(usize, f64, [usize; 3])> = Vec::new();
+        for a in 0..obs.len() {
+            for b in 0..obs.len() {
+                for c in 0..obs.len() {
+                    if a == b || b == c || a == c {
+                        continue;
+                    }
+                    let (pa, pb, pc) = (obs[a].1, obs[b].1, obs[c].1);
+                    let sides = [side(pa, pb), side(pb, pc), side(pa, pc)];
+                    if sides.iter().zip(&rest_sides).any(|(s, r)| (s - r).abs() > tau) {
+                        continue;
+                    }
+                    let rigid = procrustes(&tri, &[pa, pb, pc]);
+                    if [pa, pb, pc].iter().zip(&tri).any(|(o, r)| dist(*o, rigid.apply(*r)) > tau) {
+                        continue;
+                    }
+                    let moved: Vec<[f64; 3]> = rest.iter().map(|&r| rigid.apply(r)).collect();
+                    let mut pieces_taken = vec![false; obs.len()];
+                    let mut markers_taken = pinned.to_vec();
+                    for (k, &m) in [a, b, c].iter().zip(&fm) {
+                        pieces_taken[*k] = true;
+                        markers_taken[m] = true;
+                    }
+                    let mut pairs = Vec::new();
+                    for (k, &(_, o)) in obs.iter().enumerate() {
+                        if pieces_taken[k] {
+                            continue;
+                        }
+                        for (m, &q) in moved.iter().enumerate() {
+                            let d = dist(o, q);
+                            if d < tau && !markers_taken[m] {
+                                pairs.push((k, m, d));
+                            }
+                        }
+                    }
+                    let matched = greedy(pairs, &mut pieces_taken, &mut markers_taken);
+                    let residual: f64 = matched.iter().map(|x| x.2).sum();
+                    candidates.push((matched.len(), residual, [a, b, c]));
+                }
+            }
+        }
+        candidates.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.total_cmp(&y.1)));
+        let &(explained, residual, triple) = candidates.first()?;
+        if explained + 3 + 2 < obs.len() {
+            return None;
+        }
+        let rival = candidates.iter().skip(1).find(|c| c.2 != triple);
+        // "About as well": within 1.5× the residual, plus a slack of 0.3 τ for a near-perfect fit.
+        if rival.is_some_and(|r| r.0 == explained && r.1 < 1.5 * residual + 0.3 * tau) {
+            return None;
+        }
+        Some(triple)
     }
 
     /// The labeled markers of frame `t`: `(marker, position)`.

@@ -252,3 +252,40 @@ fn online_labels_tracks_as_they_appear() {
         assert!(median <= 240, "{name}: median decision after {median} frames");
     }
 }
+
+#[test]
+fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers() {
+    use stretchcap_label::corrections::Pin;
+    // The biceps sensor's four identical sub-sensors, seen from one side, fit the frame
+    // triangle more than one way: no automatic start.
+    let (model, frames, truth) = take("biceps", 2, 20.0);
+    let mut labeler = Labeler::new(model.clone(), LabelParams::default()).unwrap();
+    assert!(labeler.label(&frames, &Corrections::default()).is_err());
+    // The paper's start: the three frame markers' first tracks matched by hand.
+    let mut pin = Vec::new();
+    for &m in &model.frame_markers {
+        let (t, k) =
+            (0..frames.len()).find_map(|t| truth[t].iter().position(|&x| x == Some(m)).map(|k| (t, k))).unwrap();
+        pin.push(Pin { track: frames[t].markers[k].0, marker: m, frame: Some(t) });
+    }
+    let labeling = labeler.label(&frames, &Corrections { pin, ..Corrections::default() }).unwrap();
+    let (mut right, mut wrong, mut seen) = (0usize, 0usize, 0usize);
+    for (t, frame) in frames.iter().enumerate() {
+        for (k, &(track, _)) in frame.markers.iter().enumerate() {
+            let Some(m) = truth[t][k] else { continue };
+            seen += 1;
+            let got = labeling.frame_labels[t]
+                .iter()
+                .find(|&&(p, _)| labeling.pieces[p].piece.source_track == track)
+                .map(|&(_, g)| g);
+            match got {
+                Some(g) if g == m => right += 1,
+                Some(_) => wrong += 1,
+                None => {}
+            }
+        }
+    }
+    eprintln!("biceps from pins: {right} of {seen} marker observations right, {wrong} wrong");
+    assert_eq!(wrong, 0);
+    assert!(right * 2 > seen, "at least half the observations labeled: {right} of {seen}");
+}

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::Parser;
 use stretchcap_schemas::StreamRecord;
-use stretchcap_schemas::streams::LabeledFrame;
-use stretchcap_sessions::{Manifest, stream_names};
+use stretchcap_schemas::streams::{LabeledFrame, TruthTrack};
+use stretchcap_sessions::{Manifest, StreamReader, stream_names};
 
 /// Parses `argv` as the arguments of one subcommand (defaults and checks as on the command
 /// line).
@@ -62,6 +62,42 @@ pub fn prepare_session(scenario: &str, seed: u64, duration_s: f64, dir: &Path, f
     )?;
     crate::commands::simulate::run(sim).with_context(|| format!("simulating {scenario} into {d}"))?;
     let label: crate::commands::label::Args = parse("label", &[d.clone(), "--fill".into(), "--quiet".into()])?;
-    crate::commands::label::run(label).with_context(|| format!("labeling {d}"))?;
+    if let Err(automatic) = crate::commands::label::run(label) {
+        // The paper's own start: an operator matches the three frame markers' tracks by
+        // hand. Here the simulator's truth plays the operator.
+        let pins = dir.join("frame-marker-pins.toml");
+        std::fs::write(&pins, frame_marker_pins(dir)?).with_context(|| format!("writing {}", pins.display()))?;
+        eprintln!(
+            "{d}: no automatic start ({automatic:#}); labeling from the three frame markers pinned by hand (from the truth: {})",
+            pins.display()
+        );
+        let label: crate::commands::label::Args = parse(
+            "label",
+            &[d.clone(), "--fill".into(), "--quiet".into(), "--corrections".into(), pins.display().to_string()],
+        )?;
+        crate::commands::label::run(label).with_context(|| format!("labeling {d}"))?;
+    }
     Ok(dir.to_path_buf())
+}
+
+/// Corrections pinning the first true track of each frame marker, as an operator would
+/// match them by hand in the first frames (the paper's initialization).
+fn frame_marker_pins(dir: &Path) -> anyhow::Result<String> {
+    let m = Manifest::read(dir)?;
+    let frame: Vec<u64> = m.config["frame_markers"]
+        .as_array()
+        .map(|a| a.iter().filter_map(serde_json::Value::as_u64).collect())
+        .unwrap_or_default();
+    let tracks = StreamReader::<TruthTrack>::open(dir)?.read_all()?;
+    let mut out =
+        String::from("# The three frame markers' first tracks, matched by hand (taken from the simulator's truth).\n");
+    for &k in &frame {
+        let t = tracks
+            .iter()
+            .filter(|t| t.marker == Some(k as u32))
+            .min_by_key(|t| t.first_frame.0)
+            .with_context(|| format!("{}: no true track of frame marker {k}", dir.display()))?;
+        out.push_str(&format!("\n[[pin]]\ntrack = {}\nmarker = {k}\nframe = {}\n", t.track_id, t.first_frame.0));
+    }
+    Ok(out)
 }
