@@ -41,9 +41,12 @@ pub fn default_grid(n_inputs: usize) -> Vec<SvrParams> {
     grid
 }
 
-/// Training rows the SVR candidates are fitted on when tuning (the winner is refitted on
-/// all rows).
+/// Training rows the SVR candidates are fitted on when tuning.
 pub const TUNE_ROWS: usize = 1000;
+
+/// Training rows the chosen SVR is refitted on (a 300 s biceps session has 9,458 rounds;
+/// one dense kernel of that size is 0.7 GB per output, and the fit would take hours).
+pub const FIT_ROWS: usize = 3000;
 
 /// A fitted multi-output RBF SVR.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,16 +107,18 @@ impl SupportVectorRegression {
     }
 
     /// Fits each candidate and keeps the one with the lowest mean marker error on
-    /// `validation`, then refits it on all of `train`; returns it with every candidate's
-    /// validation error. Candidates are fitted on at most `tune_rows` training rows (every
-    /// k-th, so all of the session's time is covered): linfa's SMO builds the kernel anew for
-    /// every output, and a fit on all rows at large `C` takes minutes. `on_candidate` hears of
-    /// each candidate as it is done (its index, setting and error).
+    /// `validation`, then refits it on at most `fit_rows` rows of `train`; returns it with
+    /// every candidate's validation error. Candidates are fitted on at most `tune_rows`
+    /// training rows. Subsets take every k-th row, so all of the session's time is covered:
+    /// linfa's SMO builds a dense kernel anew for every output, and its time grows faster
+    /// than the square of the rows. `on_candidate` hears of each candidate as it is done (its
+    /// index, setting and error).
     pub fn fit_tuned(
         train: &Dataset,
         validation: &Dataset,
         grid: &[SvrParams],
         tune_rows: usize,
+        fit_rows: usize,
         mut on_candidate: impl FnMut(usize, SvrParams, f64),
     ) -> Result<(SupportVectorRegression, Vec<(SvrParams, f64)>)> {
         if validation.is_empty() {
@@ -140,7 +145,17 @@ impl SupportVectorRegression {
             }
         }
         let (model, _) = best.ok_or_else(|| LearnError::Setting("SVR tuning needs at least one candidate".into()))?;
-        let model = if sub.is_some() { SupportVectorRegression::fit(train, model.params)? } else { model };
+        let model = if sub.is_none() {
+            model
+        } else if train.len() > fit_rows {
+            let step = train.len().div_ceil(fit_rows.max(2));
+            SupportVectorRegression::fit(
+                &train.subset(&(0..train.len()).step_by(step).collect::<Vec<_>>()),
+                model.params,
+            )?
+        } else {
+            SupportVectorRegression::fit(train, model.params)?
+        };
         Ok((model, tried))
     }
 
@@ -215,12 +230,14 @@ mod tests {
         let d = wave(300);
         let (train, val) = d.split_by_time(0.2).unwrap();
         // Tuned on all rows, the model kept is the best candidate itself.
-        let (m, tried) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 1000, |_, _, _| {}).unwrap();
+        let (m, tried) =
+            SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 1000, 1000, |_, _, _| {}).unwrap();
         let best = tried.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
         let e = ErrorStats::compute(&m.predict(&val.inputs), &val.targets, &val.observed, 1).unwrap();
         assert!((e.mean_mm - best).abs() < 1e-9);
         // Tuned on a third of the rows, the winner is refitted on all of them.
-        let (m, _) = SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 80, |_, _, _| {}).unwrap();
+        let (m, _) =
+            SupportVectorRegression::fit_tuned(&train, &val, &default_grid(2), 80, 1000, |_, _, _| {}).unwrap();
         let refit = SupportVectorRegression::fit(&train, m.params).unwrap();
         assert_eq!(m.predict(&val.inputs), refit.predict(&val.inputs), "the winner is refitted on all rows");
         let e = ErrorStats::compute(&m.predict(&val.inputs), &val.targets, &val.observed, 1).unwrap();

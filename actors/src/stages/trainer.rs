@@ -11,7 +11,7 @@ use kameo::error::{ActorStopReason, PanicError};
 use kameo::message::{Context, Message};
 use sha2::{Digest, Sha256};
 use stretchcap_learn::{
-    Dataset, ErrorStats, FitSummary, LinearRegression, MlpConfig, MlpTrainer, ModelKind, Regressor,
+    Dataset, ErrorStats, FIT_ROWS, FitSummary, LinearRegression, MlpConfig, MlpTrainer, ModelKind, Regressor,
     SupportVectorRegression, SvrParams, TUNE_ROWS,
 };
 use stretchcap_schemas::streams::{EventKind, TrainingEpoch};
@@ -135,6 +135,7 @@ pub fn run_job(
                 &job.validation,
                 &job.svr_grid,
                 TUNE_ROWS,
+                FIT_ROWS,
                 |i, _, e| {
                     if e < best.1 {
                         best = (i + 1, e);
