@@ -80,6 +80,10 @@ pub enum Deformation {
     Twist {
         /// Twist, degrees.
         angle: SmoothSignal,
+        /// The spec's largest twist, degrees.
+        max_deg: f64,
+        /// Far-end ellipticity at full supination.
+        ellipticity: f64,
     },
     /// See [`DeformationSpec::Bulge`].
     Bulge {
@@ -151,7 +155,11 @@ impl Deformation {
                     max_angle,
                 }
             }
-            DeformationSpec::Twist { max_deg } => Deformation::Twist { angle: signal(rng, [-max_deg, max_deg], 0.0) },
+            DeformationSpec::Twist { max_deg, ellipticity } => Deformation::Twist {
+                angle: signal(rng, [-max_deg, max_deg], 0.0),
+                max_deg: max_deg,
+                ellipticity: ellipticity,
+            },
             DeformationSpec::Bulge { max_mm, width_deg, length_mm } => Deformation::Bulge {
                 height: signal(rng, [0.0, max_mm], 0.0),
                 width: width_deg.to_radians(),
@@ -209,7 +217,7 @@ impl Deformation {
             Deformation::Bend { flexion, deviation, swell, .. } => {
                 vec![flexion.value(t), deviation.value(t), swell.value(t)]
             }
-            Deformation::Twist { angle } => vec![angle.value(t)],
+            Deformation::Twist { angle, .. } => vec![angle.value(t)],
             Deformation::Bulge { height, .. } => vec![height.value(t)],
             Deformation::Poke { events, .. } => match active_poke(events, t) {
                 Some((e, d)) => vec![d, e.center[0], e.center[1]],
@@ -232,15 +240,19 @@ impl Deformation {
                 let sw = swell.value(t);
                 seats.iter().map(|s| b.apply(*s, fold_h, sw)).collect()
             }
-            Deformation::Twist { angle } => {
-                let tau = angle.value(t).to_radians();
+            Deformation::Twist { angle, max_deg, ellipticity } => {
+                let deg = angle.value(t);
+                let tau = deg.to_radians();
+                let supination = if *max_deg > 0.0 { 0.5 * (1.0 + (deg / max_deg).clamp(-1.0, 1.0)) } else { 0.0 };
                 let span = (extent.z_max - extent.z_min).max(1e-9);
                 seats
                     .iter()
                     .map(|s| match *s {
                         Seat::Limb { theta, z, radius } => {
                             let u = ((z - extent.z_min) / span).clamp(0.0, 1.0);
-                            let seat = Seat::Limb { theta: theta + tau * u * u * (3.0 - 2.0 * u), z, radius };
+                            let w = u * u * (3.0 - 2.0 * u);
+                            let radius = radius * (1.0 + ellipticity * supination * w * (2.0 * theta).cos());
+                            let seat = Seat::Limb { theta: theta + tau * w, z, radius };
                             Placed { position: seat.position(), normal: seat.normal() }
                         }
                         table => Placed { position: table.position(), normal: table.normal() },

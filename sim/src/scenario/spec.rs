@@ -79,6 +79,13 @@ pub enum DeformationSpec {
     Twist {
         /// Largest rotation of the sensor's far end against its near end, degrees (±).
         max_deg: f64,
+        /// Cross-section ellipticity of the far end at full supination (radius and ulna side
+        /// by side), falling to 0 at full pronation (the bones crossed): radius
+        /// `r (1 + e · (1 + s)/2 · cos 2θ)` for twist fraction `s` ∈ [−1, 1]. Without it a
+        /// pure twist changes each cell's area by the same amount either way, and no area
+        /// sensor can tell pronation from supination.
+        #[serde(default)]
+        ellipticity: f64,
     },
     /// A muscle bulging under a sensor wrapped around the upper arm.
     Bulge {
