@@ -128,3 +128,61 @@ fn every_model_trains_evaluates_and_a_killed_mlp_run_resumes_exactly() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("trained for another sensor") && err.contains("layout"), "{err}");
 }
+
+#[test]
+fn a_short_predictor_study_writes_its_table_with_the_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let work = tmp.path().join("study");
+    let md = tmp.path().join("predictors.md");
+    let o = stretchcap(&[
+        "study",
+        "predictors",
+        "--scenarios",
+        "wrist",
+        "--models",
+        "linear,mlp",
+        "--train-s",
+        "40",
+        "--test-s",
+        "15",
+        "--hidden",
+        "32,32",
+        "--epochs",
+        "4",
+        "--work",
+        work.to_str().unwrap(),
+        "--out",
+        md.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(&md).unwrap();
+    assert!(table.contains("Made by `stretchcap study predictors --scenarios wrist"), "{table}");
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| wrist |")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    for (row, model) in rows.iter().zip(["linear", "mlp"]) {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[2], model);
+        let mean: f64 = cells[3].parse().unwrap();
+        assert!(mean > 0.0 && mean < 30.0, "{row}");
+    }
+    // A second run reuses the labeled sessions (same scenario, seed, duration).
+    let before = std::fs::metadata(work.join("wrist-train/manifest.json")).unwrap().modified().unwrap();
+    let o = stretchcap(&[
+        "study",
+        "predictors",
+        "--scenarios",
+        "wrist",
+        "--models",
+        "linear",
+        "--train-s",
+        "40",
+        "--test-s",
+        "15",
+        "--work",
+        work.to_str().unwrap(),
+        "--out",
+        md.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(before, std::fs::metadata(work.join("wrist-train/manifest.json")).unwrap().modified().unwrap());
+}

@@ -25,15 +25,15 @@ pub struct SvrParams {
     pub gamma: f64,
 }
 
-/// The candidates tried when none are given: `γ` around `1/s` (standardized inputs put two
-/// rows about `2s` apart in squared distance; scikit-learn's `gamma="scale"` is `1/s`) and
-/// `C` of 1 and 10; ε = 0.1 as scikit-learn's default. `C` = 100 was left out: on 2,342
-/// elbow rows one fit took 345 s against 56 s at `C` = 10, and on 785 rows it won at none of
-/// γ ∈ {¼, 1, 4}/s, where γ = 4/s won at `C` = 1.
+/// The candidates tried when none are given: `γ` ∈ {¼, 1, 4}/s around scikit-learn's
+/// `gamma="scale"`, `1/s` on standardized inputs (two rows lie about `2s` apart in squared
+/// distance), and `C` of 1 and 10; ε = 0.1 as scikit-learn's default. `C` = 100 was left
+/// out: on 2,342 elbow rows one fit took 345 s against 56 s at `C` = 10, and on 785 rows it
+/// won at none of the three γ.
 pub fn default_grid(n_inputs: usize) -> Vec<SvrParams> {
     let base = 1.0 / n_inputs.max(1) as f64;
     let mut grid = Vec::new();
-    for g in [1.0, 4.0] {
+    for g in [0.25, 1.0, 4.0] {
         for c in [1.0, 10.0] {
             grid.push(SvrParams { c, epsilon: 0.1, gamma: g * base });
         }

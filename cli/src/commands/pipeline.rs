@@ -23,43 +23,30 @@ pub fn parse<T: clap::Args>(name: &str, argv: &[String]) -> anyhow::Result<T> {
     Ok(Wrap::<T>::try_parse_from(all).with_context(|| format!("arguments of {name}: {argv:?}"))?.inner)
 }
 
-/// Whether `dir` holds a labeled simulation of `scenario` with `seed` and `duration_s`.
-fn is_prepared(dir: &Path, scenario: &str, seed: u64, duration_s: f64) -> bool {
+/// Whether `dir` holds a labeled simulation of the world `world` describes (the same
+/// scenario file content, layout, seed, duration, board and faults).
+fn is_prepared(dir: &Path, world: &serde_json::Value) -> bool {
     let Ok(m) = Manifest::read(dir) else { return false };
     let c = &m.config;
-    c["kind"] == "simulation"
-        && c["scenario"]["name"] == scenario
-        && c["seed"] == seed
-        && c["duration_s"].as_f64() == Some(duration_s)
+    ["kind", "scenario", "seed", "duration_s", "layout_toml", "board", "faults"].iter().all(|k| c[k] == world[k])
         && m.derived.contains_key("label")
         && stream_names(dir).is_ok_and(|s| s.contains(LabeledFrame::STREAM))
 }
 
-/// A labeled simulated session of `scenario` in `dir`: reused when one with the same
-/// scenario, seed and duration is there (unless `fresh`), otherwise simulated and labeled
-/// (with filling) anew.
+/// A labeled simulated session of `scenario` in `dir`: reused when one of the same world
+/// (scenario file, seed, duration, board) is there (unless `fresh`), otherwise simulated and
+/// labeled (with filling) anew.
 pub fn prepare_session(scenario: &str, seed: u64, duration_s: f64, dir: &Path, fresh: bool) -> anyhow::Result<PathBuf> {
-    if !fresh && is_prepared(dir, scenario, seed, duration_s) {
+    let d = dir.display().to_string();
+    let world_args =
+        ["--scenario", scenario, "--seed", &seed.to_string(), "--duration", &duration_s.to_string()].map(String::from);
+    let world: crate::commands::sim_args::WorldArgs = parse("world", &world_args)?;
+    if !fresh && is_prepared(dir, &world.build()?.config_json()) {
         return Ok(dir.to_path_buf());
     }
-    let d = dir.display().to_string();
-    let sim: crate::commands::simulate::Args = parse(
-        "simulate",
-        &[
-            "--scenario",
-            scenario,
-            "--seed",
-            &seed.to_string(),
-            "--duration",
-            &duration_s.to_string(),
-            "--out",
-            &d,
-            "--overwrite",
-            "--no-c3d",
-            "--quiet",
-        ]
-        .map(String::from),
-    )?;
+    let mut argv = world_args.to_vec();
+    argv.extend(["--out", &d, "--overwrite", "--no-c3d", "--quiet"].map(String::from));
+    let sim: crate::commands::simulate::Args = parse("simulate", &argv)?;
     crate::commands::simulate::run(sim).with_context(|| format!("simulating {scenario} into {d}"))?;
     let label: crate::commands::label::Args = parse("label", &[d.clone(), "--fill".into(), "--quiet".into()])?;
     if let Err(automatic) = crate::commands::label::run(label) {

@@ -56,7 +56,7 @@ pub struct Args {
     /// Linear regression's ridge λ.
     #[arg(long, default_value_t = 0.0)]
     pub ridge: f64,
-    /// SVR candidates as `C:gamma:epsilon` (default: C ∈ {1, 10} × γ ∈ {1, 4}/cells, ε 0.1).
+    /// SVR candidates as `C:gamma:epsilon` (default: C ∈ {1, 10} × γ ∈ {¼, 1, 4}/cells, ε 0.1).
     #[arg(long, value_delimiter = ',', value_parser = svr_candidate)]
     pub svr: Vec<SvrParams>,
     /// Checkpoint the MLP every this many epochs.
