@@ -155,11 +155,9 @@ impl Deformation {
                     max_angle,
                 }
             }
-            DeformationSpec::Twist { max_deg, ellipticity } => Deformation::Twist {
-                angle: signal(rng, [-max_deg, max_deg], 0.0),
-                max_deg: max_deg,
-                ellipticity: ellipticity,
-            },
+            DeformationSpec::Twist { max_deg, ellipticity } => {
+                Deformation::Twist { angle: signal(rng, [-max_deg, max_deg], 0.0), max_deg, ellipticity }
+            }
             DeformationSpec::Bulge { max_mm, width_deg, length_mm } => Deformation::Bulge {
                 height: signal(rng, [0.0, max_mm], 0.0),
                 width: width_deg.to_radians(),
