@@ -41,6 +41,12 @@ pub fn default_grid(n_inputs: usize) -> Vec<SvrParams> {
     grid
 }
 
+/// At most `rows` of `d`'s rows, every k-th, so that all of its time is covered.
+fn every_kth(d: &Dataset, rows: usize) -> Dataset {
+    let step = d.len().div_ceil(rows.max(2));
+    d.subset(&(0..d.len()).step_by(step).collect::<Vec<_>>())
+}
+
 /// Training rows the SVR candidates are fitted on when tuning.
 pub const TUNE_ROWS: usize = 1000;
 
@@ -124,8 +130,7 @@ impl SupportVectorRegression {
         if validation.is_empty() {
             return Err(LearnError::Data("SVR tuning needs validation rows".into()));
         }
-        let step = train.len().div_ceil(tune_rows.max(2));
-        let sub = (step > 1).then(|| train.subset(&(0..train.len()).step_by(step).collect::<Vec<_>>()));
+        let sub = (train.len() > tune_rows.max(2)).then(|| every_kth(train, tune_rows));
         let tune_on = sub.as_ref().unwrap_or(train);
         let mut best: Option<(SupportVectorRegression, f64)> = None;
         let mut tried = Vec::new();
@@ -148,11 +153,7 @@ impl SupportVectorRegression {
         let model = if sub.is_none() {
             model
         } else if train.len() > fit_rows {
-            let step = train.len().div_ceil(fit_rows.max(2));
-            SupportVectorRegression::fit(
-                &train.subset(&(0..train.len()).step_by(step).collect::<Vec<_>>()),
-                model.params,
-            )?
+            SupportVectorRegression::fit(&every_kth(train, fit_rows), model.params)?
         } else {
             SupportVectorRegression::fit(train, model.params)?
         };

@@ -48,6 +48,8 @@ pub struct TrainingSet {
     pub sessions: Vec<String>,
     /// Rounds considered in each session and rounds kept (good cells and a labeled frame).
     pub counts: Vec<(usize, usize)>,
+    /// Each row's host time (the round's), ns.
+    pub host_time_ns: Vec<u64>,
 }
 
 /// The layout a session was recorded or simulated with.
@@ -106,6 +108,7 @@ pub fn load_training_set(dirs: &[PathBuf]) -> Result<TrainingSet, TrainingDataEr
                 layout,
                 sessions: Vec::new(),
                 counts: Vec::new(),
+                host_time_ns: Vec::new(),
             }),
         };
         let frame = set.layout.frame_marker_indices();
@@ -130,6 +133,7 @@ pub fn load_training_set(dirs: &[PathBuf]) -> Result<TrainingSet, TrainingDataEr
             let frame_measured = frame.iter().all(|&k| l.filled.get(k).is_some_and(|f| !f));
             let observed: Vec<bool> = l.filled.iter().map(|f| !f && frame_measured).collect();
             set.rows.push(index as u32, s.round_seq, &cells, &l.local_mm, &observed)?;
+            set.host_time_ns.push(s.host_time_ns.0);
             kept += 1;
         }
         set.sessions.push(manifest.session_id.clone());

@@ -1,15 +1,13 @@
 //! `stretchcap eval MODEL --session TEST`: a trained model's marker error on a labeled
 //! session (measured markers only), as the paper reports it, with an error-over-time plot.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use stretchcap_actors::model_files::{LoadedModel, load_model};
 use stretchcap_actors::stages::training_data::{load_training_set, sensor_identity, session_layout};
 use stretchcap_learn::ErrorStats;
-use stretchcap_schemas::streams::SyncedFrame;
-use stretchcap_sessions::{Manifest, StreamReader};
+use stretchcap_sessions::Manifest;
 
 use crate::commands::plot::{PALETTE, Series, line_chart};
 
@@ -49,11 +47,8 @@ pub fn evaluate(model: &LoadedModel, session: &Path) -> anyhow::Result<Evaluatio
     let rows = &set.rows;
     let predicted = model.regressor.predict(&rows.inputs)?;
     let stats = ErrorStats::compute(&predicted, &rows.targets, &rows.observed, rows.n_markers)?;
-    let synced = StreamReader::<SyncedFrame>::open(session)?.read_all()?;
-    let first = synced.first().map_or(0, |s| s.host_time_ns.0);
-    let at: HashMap<u64, u64> = synced.iter().map(|s| (s.round_seq, s.host_time_ns.0)).collect();
-    let times_s =
-        rows.round_seq.iter().map(|r| at.get(r).map_or(f64::NAN, |&t| t.saturating_sub(first) as f64 * 1e-9)).collect();
+    let first = set.host_time_ns.first().copied().unwrap_or(0);
+    let times_s = set.host_time_ns.iter().map(|t| t.saturating_sub(first) as f64 * 1e-9).collect();
     Ok(Evaluation { stats, times_s, session_id: set.sessions.first().cloned().unwrap_or_default() })
 }
 

@@ -2,7 +2,6 @@
 //! and interpolation table (Table 3), regenerated on simulated sessions with the same
 //! simulate → label → train → eval steps a user runs by hand.
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -10,7 +9,7 @@ use anyhow::{Context, bail};
 use stretchcap_actors::model_files::load_model;
 use stretchcap_actors::stages::training_data::{TrainingSet, load_training_set};
 use stretchcap_learn::{ErrorStats, ModelKind};
-use stretchcap_schemas::streams::{SyncedFrame, TruthMocapFrame};
+use stretchcap_schemas::streams::TruthMocapFrame;
 use stretchcap_sessions::StreamReader;
 
 use crate::commands::eval::evaluate;
@@ -174,19 +173,16 @@ fn predictors(a: &PredictorArgs) -> anyhow::Result<()> {
             rows.push(Row { label: vec![scenario.clone(), kind.as_str().into()], train_rows, stats, seconds });
         }
     }
-    let mut md = String::new();
-    let _ = writeln!(md, "# Predictor comparison (the paper's Table 2, on simulated sessions)\n");
-    let _ = writeln!(md, "Made by `{}`.\n", command_line());
-    let _ = writeln!(
-        md,
-        "Each scenario: a {:.0} s training session (seed {}) and a {:.0} s test session (seed {}), simulated, labeled with filling; models fitted on the training session (the last 15 % of it held out for validation), errors over the test session's measured markers. MLP hidden widths {:?}, at most {} epochs, patience {}.\n",
-        c.train_s,
-        c.seed,
-        c.test_s,
-        c.seed + 1000,
-        c.hidden,
-        c.epochs,
-        c.patience
+    let mut md = preamble(
+        c,
+        "Predictor comparison (the paper's Table 2, on simulated sessions)",
+        &format!(
+            "Each scenario: a {:.0} s training session (seed {}) and a {:.0} s test session (seed {}), simulated, labeled with filling; models fitted on the training session (the last 15 % of it held out for validation), errors over the test session's measured markers.",
+            c.train_s,
+            c.seed,
+            c.test_s,
+            c.seed + 1000
+        ),
     );
     let _ =
         writeln!(md, "| scenario | model | mean (mm) | std (mm) | max (mm) | training rows | test frames | fit (s) |");
@@ -208,6 +204,17 @@ fn predictors(a: &PredictorArgs) -> anyhow::Result<()> {
     finish(c, "predictors", &md)
 }
 
+/// A table's title, the command that made it, what it measured and the MLP's settings.
+fn preamble(c: &Common, title: &str, what: &str) -> String {
+    format!(
+        "# {title}\n\nMade by `{}`.\n\n{what} MLP hidden widths {:?}, at most {} epochs, patience {}.\n\n",
+        command_line(),
+        c.hidden,
+        c.epochs,
+        c.patience
+    )
+}
+
 fn finish(c: &Common, name: &str, md: &str) -> anyhow::Result<()> {
     let out = c.out.clone().unwrap_or_else(|| c.work.join(format!("{name}.md")));
     if let Some(p) = out.parent() {
@@ -219,30 +226,29 @@ fn finish(c: &Common, name: &str, md: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The angle between the limb's near and far parts at each round of a simulated bend
-/// session: `hypot(flexion, deviation)` of the true pose nearest the round's time.
-fn bend_angle_by_round(dir: &Path) -> anyhow::Result<HashMap<u64, f64>> {
+/// The angle between the limb's near and far parts at each row of a simulated bend session:
+/// `hypot(flexion, deviation)` of the true pose nearest the row's time.
+fn bend_angles(dir: &Path, set: &TrainingSet) -> anyhow::Result<Vec<f64>> {
     let truth = StreamReader::<TruthMocapFrame>::open(dir)?.read_all()?;
-    let synced = StreamReader::<SyncedFrame>::open(dir)?.read_all()?;
     if truth.first().is_none_or(|t| t.drive.len() < 2) {
         bail!(
             "{}: no true pose with flexion and deviation; the interpolation study needs a bend scenario",
             dir.display()
         );
     }
-    let mut out = HashMap::new();
-    for s in &synced {
-        let i = truth.partition_point(|t| t.host_time_ns.0 < s.host_time_ns.0).min(truth.len() - 1);
-        let j = if i > 0
-            && s.host_time_ns.0 - truth[i - 1].host_time_ns.0 < truth[i].host_time_ns.0.saturating_sub(s.host_time_ns.0)
-        {
-            i - 1
-        } else {
-            i
-        };
-        out.insert(s.round_seq, truth[j].drive[0].hypot(truth[j].drive[1]));
-    }
-    Ok(out)
+    Ok(set
+        .host_time_ns
+        .iter()
+        .map(|&t| {
+            let i = truth.partition_point(|p| p.host_time_ns.0 < t).min(truth.len() - 1);
+            let j = if i > 0 && t - truth[i - 1].host_time_ns.0 < truth[i].host_time_ns.0.saturating_sub(t) {
+                i - 1
+            } else {
+                i
+            };
+            truth[j].drive[0].hypot(truth[j].drive[1])
+        })
+        .collect())
 }
 
 fn limit(s: &str) -> anyhow::Result<Option<f64>> {
@@ -256,14 +262,14 @@ fn interpolation(a: &InterpolationArgs) -> anyhow::Result<()> {
     let c = &a.common;
     let (train_dir, test_dir) = sessions(c, &a.scenario)?;
     let full = load_training_set(std::slice::from_ref(&train_dir))?;
-    let alpha = bend_angle_by_round(&train_dir)?;
+    let alpha = bend_angles(&train_dir, &full)?;
     let mut rows = Vec::new();
     for (i, l) in a.limits.iter().enumerate() {
         let (g, b) = l.split_once(':').with_context(|| format!("limit {l:?} is not G:B"))?;
         let (gamma, beta) = (limit(g)?, limit(b)?);
         let keep: Vec<usize> = (0..full.rows.len())
             .filter(|&r| {
-                let a = alpha.get(&full.rows.round_seq[r]).copied().unwrap_or(f64::NAN);
+                let a = alpha[r];
                 match (gamma, beta) {
                     (None, None) => true,
                     (Some(g), None) => a < g,
@@ -278,6 +284,7 @@ fn interpolation(a: &InterpolationArgs) -> anyhow::Result<()> {
             layout: full.layout.clone(),
             sessions: full.sessions.clone(),
             counts: full.counts.clone(),
+            host_time_ns: keep.iter().map(|&r| full.host_time_ns[r]).collect(),
         };
         eprintln!("{}: γ {g}, β {b}: training the MLP on {} of {} rows", a.scenario, keep.len(), full.rows.len());
         let out = train_dir.join("models").join(format!("interpolation-{i}"));
@@ -285,20 +292,17 @@ fn interpolation(a: &InterpolationArgs) -> anyhow::Result<()> {
         eprintln!("  mean {:.2} mm, max {:.2} mm", stats.mean_mm, stats.max_mm);
         rows.push(Row { label: vec![g.to_string(), b.to_string()], train_rows, stats, seconds });
     }
-    let mut md = String::new();
-    let _ = writeln!(md, "# Interpolation (the paper's Table 3, on simulated sessions)\n");
-    let _ = writeln!(md, "Made by `{}`.\n", command_line());
-    let _ = writeln!(
-        md,
-        "The {} training session ({:.0} s, seed {}) keeps only rounds whose bend angle α (between the limb's near and far parts, `hypot(flexion, deviation)` of the true pose) is below γ or above β; the test session ({:.0} s, seed {}) is fixed. MLP hidden widths {:?}, at most {} epochs, patience {}.\n",
-        a.scenario,
-        c.train_s,
-        c.seed,
-        c.test_s,
-        c.seed + 1000,
-        c.hidden,
-        c.epochs,
-        c.patience
+    let mut md = preamble(
+        c,
+        "Interpolation (the paper's Table 3, on simulated sessions)",
+        &format!(
+            "The {} training session ({:.0} s, seed {}) keeps only rounds whose bend angle α (between the limb's near and far parts, `hypot(flexion, deviation)` of the true pose) is below γ or above β; the test session ({:.0} s, seed {}) is fixed.",
+            a.scenario,
+            c.train_s,
+            c.seed,
+            c.test_s,
+            c.seed + 1000
+        ),
     );
     let _ = writeln!(md, "| γ | β | training rows | mean (mm) | max (mm) | fit (s) |");
     let _ = writeln!(md, "|---:|---:|---:|---:|---:|---:|");
