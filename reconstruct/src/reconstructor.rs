@@ -1,0 +1,123 @@
+//! [`Reconstructor`]: regressor + subspace ARAP, warm-started from frame to frame.
+
+use faer::Mat;
+use stretchcap_deform::TriMesh;
+use stretchcap_deform::subspace::{HandleTarget, SubspaceArap, SubspaceParams};
+use stretchcap_learn::Regressor;
+
+use crate::ReconstructError;
+
+/// How the dense mesh is made from the markers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReconstructParams {
+    /// Local–global steps per frame (warm-started from the previous frame).
+    pub iterations: usize,
+    /// Rotation clusters of the subspace ARAP energy.
+    pub clusters: usize,
+    /// Allow each cluster a uniform scale in this range (as-similar-as-possible); `None`:
+    /// rotations only.
+    pub scale: Option<[f64; 2]>,
+}
+
+impl Default for ReconstructParams {
+    /// Four steps per frame with the labeler's 96 clusters, rotations only.
+    fn default() -> Self {
+        ReconstructParams { iterations: 4, clusters: 96, scale: None }
+    }
+}
+
+/// Turns rounds of cell capacitances into dense meshes for one sensor and one model.
+pub struct Reconstructor {
+    regressor: Regressor,
+    model: SubspaceArap,
+    params: ReconstructParams,
+    vertices: usize,
+    previous: Option<Mat<f64>>,
+}
+
+impl Reconstructor {
+    /// Sets up the reconstruction of `mesh` (the sensor's rest mesh in its local frame),
+    /// whose marker vertices are `marker_vertices` in the model's output order. The model
+    /// must have one output triple per marker.
+    pub fn new(
+        regressor: Regressor,
+        mesh: &TriMesh,
+        marker_vertices: &[u32],
+        params: ReconstructParams,
+    ) -> Result<Reconstructor, ReconstructError> {
+        if regressor.n_outputs() != 3 * marker_vertices.len() {
+            return Err(ReconstructError::Shape(format!(
+                "the model predicts {} coordinates; the sensor has {} markers ({} coordinates)",
+                regressor.n_outputs(),
+                marker_vertices.len(),
+                3 * marker_vertices.len()
+            )));
+        }
+        let model = SubspaceArap::new(
+            mesh,
+            marker_vertices,
+            SubspaceParams { clusters: params.clusters, scale: params.scale, ..SubspaceParams::default() },
+        )?;
+        Ok(Reconstructor { regressor, model, params, vertices: mesh.len(), previous: None })
+    }
+
+    /// Cells the model reads per round.
+    pub fn cells(&self) -> usize {
+        self.regressor.n_inputs()
+    }
+
+    /// Markers it predicts.
+    pub fn markers(&self) -> usize {
+        self.model.handles().len()
+    }
+
+    /// Vertices of the dense mesh.
+    pub fn vertices(&self) -> usize {
+        self.vertices
+    }
+
+    /// The markers' local positions (mm) predicted from one round's cells (pF).
+    pub fn predict(&self, cells_pf: &[f64]) -> Result<Vec<[f64; 3]>, ReconstructError> {
+        if cells_pf.len() != self.cells() {
+            return Err(ReconstructError::Shape(format!(
+                "the round has {} cells; the model reads {}",
+                cells_pf.len(),
+                self.cells()
+            )));
+        }
+        if let Some(i) = cells_pf.iter().position(|c| !c.is_finite()) {
+            return Err(ReconstructError::Shape(format!("cell {i} is not finite ({})", cells_pf[i])));
+        }
+        let inputs: Vec<f32> = cells_pf.iter().map(|&c| c as f32).collect();
+        let out = self.regressor.predict(&inputs)?;
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(ReconstructError::Shape(format!("the model predicted a non-finite coordinate {i}")));
+        }
+        Ok(out.chunks_exact(3).map(|c| [f64::from(c[0]), f64::from(c[1]), f64::from(c[2])]).collect())
+    }
+
+    /// The dense mesh (every vertex, mm, local frame) through the markers at `markers`,
+    /// started from the previous frame's deformation (or, after [`Reconstructor::reset`],
+    /// from the rest mesh moved rigidly onto the markers).
+    pub fn deform(&mut self, markers: &[[f64; 3]]) -> Result<Vec<[f64; 3]>, ReconstructError> {
+        if markers.len() != self.markers() {
+            return Err(ReconstructError::Shape(format!(
+                "{} marker positions for {} markers",
+                markers.len(),
+                self.markers()
+            )));
+        }
+        let targets: Vec<HandleTarget> =
+            markers.iter().enumerate().map(|(handle, &position)| HandleTarget { handle, position }).collect();
+        let solution = self.model.solve(&targets, self.previous.as_ref(), self.params.iterations)?;
+        let vertices = self.model.positions(&solution.transforms);
+        self.previous = Some(solution.transforms);
+        Ok(vertices)
+    }
+
+    /// Forgets the warm start (after a board reset or a long gap), so the next frame
+    /// starts from the rest mesh.
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+}
