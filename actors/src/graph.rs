@@ -10,19 +10,19 @@ use stretchcap_label::online::OnlineParams;
 use stretchcap_label::{Corrections, LabelParams, MarkerModel};
 use stretchcap_protocol::natnet::{self, NatNetVersion};
 use stretchcap_schemas::streams::{
-    BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, RawDatagram, RawSerialChunk,
-    SyncedFrame,
+    BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, ModelPrediction, RawDatagram,
+    RawSerialChunk, ReconstructedMesh, ReconstructionLatency, SyncedFrame,
 };
 use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
 use stretchcap_sensor::{Layout, Readout};
 use stretchcap_sessions::Session;
 
-use crate::Edge;
-use crate::Spawner;
 use crate::stages::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBytes};
 use crate::stages::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
 use crate::stages::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
+use crate::stages::reconstructor::{ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage};
 use crate::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs};
+use crate::{Edge, Rows, Spawner};
 
 /// What the graph needs to know about the sensor and the mocap.
 #[derive(Clone, Debug)]
@@ -48,6 +48,21 @@ pub struct GraphSpec {
     pub record_raw: bool,
     /// Label the mocap's tracks online, and every synchronized round with them.
     pub labeler: Option<OnlineLabeling>,
+    /// Reconstruct every cell frame into a dense mesh.
+    pub reconstruction: Option<LiveReconstruction>,
+}
+
+/// The live reconstructor of a graph.
+#[derive(Clone, Debug)]
+pub struct LiveReconstruction {
+    /// Sensor and model.
+    pub model: ReconstructionModel,
+    /// Rounds arrive now (latency from their arrival), not from a replay.
+    pub live: bool,
+    /// Further receivers of its rows (besides the recorders), e.g. a viewer.
+    pub watchers: ReconstructorOutputs,
+    /// Further receivers of the board's cell frames, e.g. a viewer.
+    pub cell_watchers: Vec<Edge<Rows<CellFrame>>>,
 }
 
 /// The online labeler of a live graph.
@@ -85,6 +100,7 @@ impl GraphSpec {
             sync_margin_ns: 100_000_000,
             record_raw: true,
             labeler: None,
+            reconstruction: None,
         }
     }
 }
@@ -179,6 +195,29 @@ impl AcquisitionGraph {
         } else {
             None
         };
+        let reconstructor = match &spec.reconstruction {
+            Some(r) => {
+                let predictions = spawner.recorder::<ModelPrediction>(session).await;
+                let meshes = spawner.recorder::<ReconstructedMesh>(session).await;
+                let latency = spawner.recorder::<ReconstructionLatency>(session).await;
+                let mut out = ReconstructorOutputs {
+                    predictions: vec![spawner.edge("reconstructor->model_predictions", "recorder", &predictions)],
+                    meshes: vec![spawner.edge("reconstructor->reconstructed_meshes", "recorder", &meshes)],
+                    latency: vec![spawner.edge("reconstructor->reconstruction_latency", "recorder", &latency)],
+                };
+                out.predictions.extend(r.watchers.predictions.iter().cloned());
+                out.meshes.extend(r.watchers.meshes.iter().cloned());
+                out.latency.extend(r.watchers.latency.iter().cloned());
+                let args = ReconstructorArgs {
+                    stage: spawner.stage_context("reconstructor"),
+                    model: r.model.clone(),
+                    live: r.live,
+                    out,
+                };
+                Some(spawner.supervise::<ReconstructorStage>("reconstructor", args).await)
+            }
+            None => None,
+        };
         let readings = spawner.recorder::<BoardReading>(session).await;
         let cells = spawner.recorder::<CellFrame>(session).await;
         let board = spawner
@@ -195,10 +234,14 @@ impl AcquisitionGraph {
                             spawner.edge("board->board_readings", "recorder", &readings),
                             spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
                         ],
-                        cells: vec![
+                        cells: [
                             spawner.edge("board->cell_frames", "recorder", &cells),
                             spawner.edge("board->synchronizer", "synchronizer", &sync),
-                        ],
+                        ]
+                        .into_iter()
+                        .chain(reconstructor.iter().map(|r| spawner.edge("board->reconstructor", "reconstructor", r)))
+                        .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
+                        .collect(),
                     },
                 },
             )

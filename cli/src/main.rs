@@ -38,6 +38,10 @@ enum Command {
     Simulate(commands::simulate::Args),
     /// Record a session live: the board on its serial port, the mocap over NatNet.
     Record(commands::record::Args),
+    /// The whole job on simulated hardware: record, label, train, reconstruct live, score.
+    Demo(commands::demo::Args),
+    /// Reconstruct the sensor live from the board alone with a trained model (no mocap).
+    Live(commands::record::LiveArgs),
     /// Re-run the acquisition graph from a session's raw streams into a new session.
     Replay(commands::replay::Args),
     /// Import data captured elsewhere (C3D, Motive CSV) as a session.
@@ -73,6 +77,8 @@ fn main() -> std::process::ExitCode {
         Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
         Command::Record(args) => commands::record::run(args),
+        Command::Demo(args) => commands::demo::run(args),
+        Command::Live(args) => commands::record::run_live(args),
         Command::Import(cmd) => commands::import::run(cmd),
         Command::Bench(cmd) => commands::bench::run(cmd),
     };

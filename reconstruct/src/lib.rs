@@ -15,5 +15,5 @@ mod reconstructor;
 pub use error::ReconstructError;
 pub use reconstructor::{ReconstructParams, Reconstructor};
 
-pub use stretchcap_learn::Regressor;
 pub use stretchcap_deform::subspace::SubspaceArap;
+pub use stretchcap_learn::Regressor;

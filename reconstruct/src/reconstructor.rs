@@ -1,5 +1,7 @@
 //! [`Reconstructor`]: regressor + subspace ARAP, warm-started from frame to frame.
 
+use std::sync::Arc;
+
 use faer::Mat;
 use stretchcap_deform::TriMesh;
 use stretchcap_deform::subspace::{HandleTarget, SubspaceArap, SubspaceParams};
@@ -28,7 +30,7 @@ impl Default for ReconstructParams {
 
 /// Turns rounds of cell capacitances into dense meshes for one sensor and one model.
 pub struct Reconstructor {
-    regressor: Regressor,
+    regressor: Arc<Regressor>,
     model: SubspaceArap,
     params: ReconstructParams,
     vertices: usize,
@@ -40,7 +42,7 @@ impl Reconstructor {
     /// whose marker vertices are `marker_vertices` in the model's output order. The model
     /// must have one output triple per marker.
     pub fn new(
-        regressor: Regressor,
+        regressor: Arc<Regressor>,
         mesh: &TriMesh,
         marker_vertices: &[u32],
         params: ReconstructParams,

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code
 
+use std::sync::Arc;
+
 use stretchcap_deform::TriMesh;
 use stretchcap_learn::{Dataset, LinearRegression, Regressor};
 use stretchcap_reconstruct::{ReconstructParams, Reconstructor};
@@ -27,7 +29,7 @@ fn plate(k: usize) -> TriMesh {
 }
 
 /// A linear model whose markers are the rest markers translated by `(c0, 2·c1, −c2)`.
-fn translating_model(mesh: &TriMesh, markers: &[u32]) -> Regressor {
+fn translating_model(mesh: &TriMesh, markers: &[u32]) -> Arc<Regressor> {
     let mut set = Dataset::new(3, markers.len());
     for r in 0..40 {
         let c = [(r % 7) as f32 - 3.0, ((r * 3) % 5) as f32 * 0.5, ((r * 5) % 11) as f32 * 0.25];
@@ -40,7 +42,7 @@ fn translating_model(mesh: &TriMesh, markers: &[u32]) -> Regressor {
             .collect();
         set.push(0, r, &c, &targets, &vec![true; markers.len()]).unwrap();
     }
-    Regressor::Linear(LinearRegression::fit(&set, 0.0).unwrap())
+    Arc::new(Regressor::Linear(LinearRegression::fit(&set, 0.0).unwrap()))
 }
 
 #[test]

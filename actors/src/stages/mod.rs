@@ -9,6 +9,7 @@ pub mod labeler;
 pub mod mocap;
 pub mod motive_csv_source;
 pub mod natnet_source;
+pub mod reconstructor;
 pub mod replay_source;
 pub mod serial_source;
 pub mod synchronizer;

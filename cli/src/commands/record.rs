@@ -1,6 +1,9 @@
-//! `stretchcap record --config FILE [--duration S]`: the board, mocap-ingest and
+//! `stretchcap record --config FILE [--duration S] [--model M]`: the board, mocap-ingest and
 //! synchronizer stages under supervision, fed by the configured serial port and NatNet
-//! server, recording every stream until Ctrl-C or the duration, with a status line.
+//! server, recording every stream until Ctrl-C or the duration, with a status line. With
+//! a model, the live reconstructor turns every round into a dense mesh as it arrives.
+//! `stretchcap live --config FILE --model M` is the same without the mocap: the paper's use,
+//! without line of sight.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -8,9 +11,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, OnlineLabeling};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, LiveReconstruction, OnlineLabeling};
 use stretchcap_actors::stages::label_take::{label_params, marker_model};
 use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
+use stretchcap_actors::stages::reconstructor::ReconstructorOutputs;
 use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_config::{BoardSource, MocapSource};
@@ -20,6 +24,7 @@ use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Session};
 
+use crate::commands::reconstruction::load_reconstruction;
 use crate::commands::status::StatusLine;
 
 /// Arguments of `record`.
@@ -34,10 +39,56 @@ pub struct Args {
     /// The session directory (default: `OUTPUT_DIR/NAME-UNIXSECONDS`).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Reconstruct every round live with this model (a directory `stretchcap train` wrote).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// No status line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Arguments of `live`.
+#[derive(clap::Args, Debug)]
+pub struct LiveArgs {
+    /// The session configuration; its mocap source, if any, is not used.
+    #[arg(long)]
+    config: PathBuf,
+    /// The model (a directory `stretchcap train` wrote).
+    #[arg(long)]
+    model: PathBuf,
+    /// Stop after this many seconds (default: at Ctrl-C).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The session directory (default: `OUTPUT_DIR/NAME-UNIXSECONDS`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No status line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `live`: `record` with the model and without the mocap.
+pub fn run_live(args: LiveArgs) -> anyhow::Result<()> {
+    capture(
+        Args {
+            config: args.config,
+            duration: args.duration,
+            out: args.out,
+            model: Some(args.model),
+            quiet: args.quiet,
+        },
+        false,
+    )
+    .map(|_| ())
 }
 
 /// Runs `record`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    capture(args, true).map(|_| ())
+}
+
+/// Records a session (with the mocap if `with_mocap` and configured) and returns its directory.
+pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     let config = Arc::new(stretchcap_config::load(&args.config)?);
     let Some(layout_path) = &config.session.layout else {
         bail!("{}: session.layout: recording needs the sensor layout", args.config.display());
@@ -74,6 +125,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
+    let natnet = natnet.filter(|_| with_mocap);
+    let reconstruction = match &args.model {
+        Some(m) => Some(LiveReconstruction {
+            model: load_reconstruction(m, &layout)?,
+            live: true,
+            watchers: ReconstructorOutputs::default(),
+            cell_watchers: Vec::new(),
+        }),
+        None => None,
+    };
     let clock = SystemClock::shared();
     let dir = args.out.clone().unwrap_or_else(|| {
         let secs = clock.origin_wall().0 / 1_000_000_000;
@@ -100,6 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         mocap: natnet.is_some(),
         sync_wait_ns: 500_000_000,
         labeler,
+        reconstruction,
         ..GraphSpec::replay(&layout, Ne555::default(), 2.8, 0.2, NatNetVersion { major: 4, minor: 1 })
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
@@ -126,16 +188,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ = tokio::signal::ctrl_c() => break,
                 _ = tick.tick() => {
                     let now = clock.now().0;
-                    let line = status.line(graph.spawner().events().meters().snapshot(), now, (now - start) as f64 * 1e-9);
-                    eprint!("\r{line}   ");
-                    let _ = std::io::stderr().flush();
+                    if !args.quiet {
+                        let line = status.line(graph.spawner().events().meters().snapshot(), now, (now - start) as f64 * 1e-9);
+                        eprint!("\r{line}   ");
+                        let _ = std::io::stderr().flush();
+                    }
                     if until.is_some_and(|u| now >= u) {
                         break;
                     }
                 }
             }
         }
-        eprintln!();
+        if !args.quiet {
+            eprintln!();
+        }
         let _ = stop_tx.send(true);
         let _ = serial.await;
         if let Some(m) = mocap {
@@ -145,10 +211,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     session.close(status).context("closing the session")?;
     drop(session);
-    let summary = stretchcap_sessions::inspect(&dir)?;
-    println!("{}", dir.display());
-    for s in &summary.streams {
-        println!("  {:<20} {:>9} rows", s.name, s.rows);
+    if !args.quiet {
+        let summary = stretchcap_sessions::inspect(&dir)?;
+        println!("{}", dir.display());
+        for s in &summary.streams {
+            println!("  {:<20} {:>9} rows", s.name, s.rows);
+        }
     }
-    Ok(())
+    Ok(dir)
 }

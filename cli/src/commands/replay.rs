@@ -1,18 +1,22 @@
 //! `stretchcap replay SESSION --out DIR [--speed X|max]`: the acquisition graph re-run from a
-//! session's raw streams (a recorded or a simulated one) into a new session.
+//! session's raw streams (a recorded or a simulated one) into a new session; with
+//! `--model M`, the reconstructor too, so a live reconstruction can be reproduced.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use stretchcap_actors::emulators::pace::Pace;
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, LiveReconstruction};
+use stretchcap_actors::stages::reconstructor::ReconstructorOutputs;
 use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_protocol::natnet::NatNetVersion;
 use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Manifest, Session};
+
+use crate::commands::reconstruction::load_reconstruction;
 
 /// Arguments of `replay`.
 #[derive(clap::Args, Debug)]
@@ -31,6 +35,12 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Reconstruct every round with this model (as `record --model` did live).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Print nothing (errors still fail the command).
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn layout_of(manifest: &Manifest, session: &Path, given: Option<&Path>) -> anyhow::Result<Layout> {
@@ -77,6 +87,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut spec = GraphSpec::replay(&layout, ne555, eps, d, natnet);
     spec.mocap = !datagrams.is_empty();
+    if let Some(m) = &args.model {
+        spec.reconstruction = Some(LiveReconstruction {
+            model: load_reconstruction(m, &layout)?,
+            live: false,
+            watchers: ReconstructorOutputs::default(),
+            cell_watchers: Vec::new(),
+        });
+    }
     let config = Arc::new(stretchcap_config::SessionConfig::new("replay", &args.out));
     let record = serde_json::json!({
         "kind": "replay",
@@ -107,7 +125,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             rows("raw_natnet")
         );
     }
-    if args.json {
+    if args.quiet {
+    } else if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(

@@ -120,6 +120,7 @@ fn derive(
     let spec = GraphSpec {
         record_raw: false,
         labeler: None,
+        reconstruction: None,
         ..GraphSpec::replay(
             &built.layout,
             built.params.board.ne555,

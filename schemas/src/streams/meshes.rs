@@ -5,15 +5,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::{HostTimeNs, StreamRecord, field, vec3_field};
 
-/// One reconstructed mesh: vertex positions in the layout mesh's vertex order.
+/// One reconstructed mesh: vertex positions in the layout mesh's vertex order. Its timing is
+/// in `reconstruction_latency`, so that a replay reproduces this stream byte for byte.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReconstructedMesh {
     /// The scan round it was reconstructed from.
     pub round_seq: u64,
     /// Host time of the round.
     pub host_time_ns: HostTimeNs,
-    /// Time from the cell frame's arrival to the mesh being ready.
-    pub latency_ns: u64,
     /// Vertex positions in the sensor's local frame.
     pub vertices_mm: Vec<[f32; 3]>,
 }
@@ -26,7 +25,6 @@ impl StreamRecord for ReconstructedMesh {
         vec![
             field("round_seq", DataType::UInt64, false, ""),
             field("host_time_ns", DataType::UInt64, false, "ns"),
-            field("latency_ns", DataType::UInt64, false, "ns"),
             vec3_field("vertices_mm", "mm"),
         ]
     }
@@ -46,7 +44,6 @@ mod tests {
         assert_roundtrip(vec![ReconstructedMesh {
             round_seq: 3,
             host_time_ns: HostTimeNs(30),
-            latency_ns: 1_500_000,
             vertices_mm: vec![[0.0, 0.0, 0.0], [1.0, -1.0, 0.5]],
         }]);
     }
