@@ -6,6 +6,9 @@ set -euo pipefail
 need_apt=()
 command -v python3 >/dev/null 2>&1 || need_apt+=(python3 python3-pip)
 command -v pkg-config >/dev/null 2>&1 || need_apt+=(pkg-config)
+# The viewer: its JavaScript comes from the npm registry; its test drives headless Chromium.
+command -v npm >/dev/null 2>&1 || need_apt+=(nodejs npm)
+command -v chromium >/dev/null 2>&1 || need_apt+=(chromium)
 if [ ${#need_apt[@]} -gt 0 ]; then
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
   $SUDO apt-get update -qq
@@ -18,3 +21,10 @@ if ! python3 -c "import pyarrow" >/dev/null 2>&1; then
     || python3 -m pip install --quiet --disable-pip-version-check --break-system-packages pyarrow
 fi
 python3 -c "import pyarrow; print('pyarrow', pyarrow.__version__)"
+
+# three.js for the viewer, pinned by viewer/package-lock.json, served from viewer/node_modules.
+VIEWER="$(cd "$(dirname "$0")/.." && pwd)/viewer"
+if [ ! -f "$VIEWER/node_modules/three/build/three.module.js" ]; then
+  npm ci --prefix "$VIEWER" --no-audit --no-fund --loglevel=error
+fi
+node -e 'console.log("viewer: three " + require(process.argv[1] + "/node_modules/three/package.json").version)' "$VIEWER"

@@ -33,6 +33,7 @@ pub mod emulators;
 pub mod graph;
 pub mod model_files;
 pub mod stages;
+pub mod viewer;
 
 pub use edge::{Edge, EdgeStats};
 pub use error::SpineError;

@@ -81,13 +81,16 @@ pub fn record_take(t: &TakeSpec<'_>) -> anyhow::Result<PathBuf> {
         bail!("the board emulator made no pty at {} within 5 s", link.display());
     }
     let config = work.join("lab.toml");
+    // The config's paths are resolved relative to the config file: write them absolute.
+    let absolute = |p: &Path| std::fs::canonicalize(p).with_context(|| format!("resolving {}", p.display()));
+    let (work_abs, layout_abs) = (absolute(&work)?, absolute(t.layout)?);
     let name = t.out.file_name().map_or("take".into(), |n| n.to_string_lossy().into_owned());
     std::fs::write(
         &config,
         format!(
             "# Written by `stretchcap demo`: the emulators of this take as a lab's devices.\n[session]\nname = {name:?}\noutput_dir = {:?}\nlayout = {:?}\n\n[sources.board]\nkind = \"serial\"\nport = {:?}\nbaud = 921600\n\n[sources.mocap]\nkind = \"natnet\"\nserver = \"127.0.0.1\"\ncommand_port = {command}\ndata_port = 0\n",
-            work.display().to_string(),
-            t.layout.display().to_string(),
+            work_abs.display().to_string(),
+            layout_abs.display().to_string(),
             link_s
         ),
     )

@@ -27,3 +27,4 @@ pub mod simulate;
 pub mod status;
 pub mod study;
 pub mod train;
+pub mod view;

@@ -6,6 +6,7 @@
 //! without line of sight.
 
 use std::io::Write;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
@@ -26,6 +27,7 @@ use stretchcap_sessions::{Anchors, Session};
 
 use crate::commands::reconstruction::load_reconstruction;
 use crate::commands::status::StatusLine;
+use crate::commands::view::attach_viewer;
 
 /// Arguments of `record`.
 #[derive(clap::Args, Debug)]
@@ -42,6 +44,9 @@ pub struct Args {
     /// Reconstruct every round live with this model (a directory `stretchcap train` wrote).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Serve the browser viewer here (needs `--model`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8080")]
+    view: Option<SocketAddr>,
     /// No status line.
     #[arg(long)]
     quiet: bool,
@@ -62,6 +67,9 @@ pub struct LiveArgs {
     /// The session directory (default: `OUTPUT_DIR/NAME-UNIXSECONDS`).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Serve the browser viewer here (loopback by default).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8080")]
+    view: Option<SocketAddr>,
     /// No status line.
     #[arg(long)]
     quiet: bool,
@@ -75,6 +83,7 @@ pub fn run_live(args: LiveArgs) -> anyhow::Result<()> {
             duration: args.duration,
             out: args.out,
             model: Some(args.model),
+            view: args.view,
             quiet: args.quiet,
         },
         false,
@@ -126,6 +135,9 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
         None => None,
     };
     let natnet = natnet.filter(|_| with_mocap);
+    if args.view.is_some() && args.model.is_none() {
+        bail!("--view shows the live reconstruction: it needs --model");
+    }
     let reconstruction = match &args.model {
         Some(m) => Some(LiveReconstruction {
             model: load_reconstruction(m, &layout)?,
@@ -157,7 +169,7 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     } else {
         None
     };
-    let spec = GraphSpec {
+    let mut spec = GraphSpec {
         mocap: natnet.is_some(),
         sync_wait_ns: 500_000_000,
         labeler,
@@ -166,7 +178,12 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let status = rt.block_on(async {
-        let graph = AcquisitionGraph::spawn(Spawner::new(config.clone(), clock.clone()), &session, spec).await;
+        let spawner = Spawner::new(config.clone(), clock.clone());
+        let viewer = match (args.view, spec.reconstruction.as_mut()) {
+            (Some(addr), Some(r)) => Some(attach_viewer(&spawner, addr, &layout, None, r).await?),
+            _ => None,
+        };
+        let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
         let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
         let serial = tokio::spawn(run_serial_source(
             SerialSourceConfig::new(&port, baud),
@@ -207,8 +224,12 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
         if let Some(m) = mocap {
             let _ = m.await;
         }
-        graph.shutdown().await
-    });
+        let status = graph.shutdown().await;
+        if let Some(v) = viewer {
+            v.stop();
+        }
+        anyhow::Ok(status)
+    })?;
     session.close(status).context("closing the session")?;
     drop(session);
     if !args.quiet {

@@ -10,6 +10,7 @@ use stretchcap_actors::emulators::pace::Pace;
 use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, LiveReconstruction};
 use stretchcap_actors::stages::reconstructor::ReconstructorOutputs;
 use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
+use stretchcap_actors::viewer::Timeline;
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_protocol::natnet::NatNetVersion;
 use stretchcap_sensor::Layout;
@@ -17,6 +18,7 @@ use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Manifest, Session};
 
 use crate::commands::reconstruction::load_reconstruction;
+use crate::commands::view::attach_viewer;
 
 /// Arguments of `replay`.
 #[derive(clap::Args, Debug)]
@@ -38,6 +40,9 @@ pub struct Args {
     /// Reconstruct every round with this model (as `record --model` did live).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Serve the browser viewer here (with `--model`; use `--speed 1` to watch in real time).
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8080")]
+    view: Option<std::net::SocketAddr>,
     /// Print nothing (errors still fail the command).
     #[arg(long)]
     quiet: bool,
@@ -85,6 +90,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if serial.is_empty() {
         bail!("{} has no raw_serial rows to replay", args.session.display());
     }
+    if args.view.is_some() && args.model.is_none() {
+        bail!("--view shows the reconstruction: it needs --model");
+    }
+    let timeline = match (serial.first(), serial.last()) {
+        (Some(a), Some(b)) => Some(Timeline { start_ns: a.host_time_ns.0, end_ns: b.host_time_ns.0 }),
+        _ => None,
+    };
     let mut spec = GraphSpec::replay(&layout, ne555, eps, d, natnet);
     spec.mocap = !datagrams.is_empty();
     if let Some(m) = &args.model {
@@ -109,10 +121,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let (stats, status) = rt.block_on(async {
         let spawner = Spawner::new(config, SystemClock::shared());
+        let viewer = match (args.view, spec.reconstruction.as_mut()) {
+            (Some(addr), Some(r)) => Some(attach_viewer(&spawner, addr, &layout, timeline, r).await?),
+            _ => None,
+        };
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
         let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), pace).await;
-        (stats, graph.shutdown().await)
-    });
+        let status = graph.shutdown().await;
+        if let Some(v) = viewer {
+            v.stop();
+        }
+        anyhow::Ok((stats, status))
+    })?;
     session.close(serde_json::json!({ "replay": stats, "stages": status })).context("closing the session")?;
     let dir = session.dir().to_path_buf();
     drop(session);

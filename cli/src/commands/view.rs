@@ -1,0 +1,46 @@
+//! `--view ADDR` for `record`, `live` and `replay`: the viewer stage fed by the
+//! reconstructor and the board, and its web server (loopback unless told otherwise).
+
+use std::net::SocketAddr;
+
+use anyhow::Context;
+use stretchcap_actors::Spawner;
+use stretchcap_actors::graph::LiveReconstruction;
+use stretchcap_actors::viewer::{Scene, Timeline, ViewerArgs, ViewerServer, ViewerStage, default_assets_dir};
+use stretchcap_sensor::Layout;
+use stretchcap_sensor::mesh::{MeshParams, build_mesh};
+
+/// Frames a page may fall behind before it misses some.
+const PAGE_QUEUE: usize = 16;
+
+/// Spawns the viewer stage under `spawner`, hooks it to `reconstruction`'s outputs and the
+/// board's cell frames, and starts serving at `addr`.
+pub async fn attach_viewer(
+    spawner: &Spawner,
+    addr: SocketAddr,
+    layout: &Layout,
+    timeline: Option<Timeline>,
+    reconstruction: &mut LiveReconstruction,
+) -> anyhow::Result<ViewerServer> {
+    if !addr.ip().is_loopback() {
+        eprintln!("warning: the viewer listens on {addr}, beyond this machine; it has no authentication");
+    }
+    let mesh = build_mesh(layout, MeshParams::default()).context("meshing the layout for the viewer")?;
+    let scene = Scene::new(&layout.name, &mesh, &reconstruction.model.marker_vertices, timeline);
+    let (frames, _) = tokio::sync::broadcast::channel(PAGE_QUEUE);
+    let stage = spawner
+        .supervise::<ViewerStage>(
+            "viewer",
+            ViewerArgs { stage: spawner.stage_context("viewer"), frames: frames.clone() },
+        )
+        .await;
+    let w = &mut reconstruction.watchers;
+    w.predictions.push(spawner.edge("reconstructor->viewer.markers", "viewer", &stage));
+    w.meshes.push(spawner.edge("reconstructor->viewer.mesh", "viewer", &stage));
+    w.latency.push(spawner.edge("reconstructor->viewer.latency", "viewer", &stage));
+    reconstruction.cell_watchers.push(spawner.edge("board->viewer", "viewer", &stage));
+    let server =
+        ViewerServer::start(addr, &default_assets_dir(), scene, frames, spawner.events().meters().clone()).await?;
+    eprintln!("viewer at http://{}/", server.addr());
+    Ok(server)
+}

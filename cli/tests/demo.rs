@@ -1,0 +1,48 @@
+//! `stretchcap demo`, shortened: two takes through the board emulator's pty and the mocap
+//! emulator's UDP, labeled, three models trained, the test take reconstructed live, scored
+//! and replayed. The table must be there, finite and sane, and the replay must reproduce
+//! the live reconstruction bit for bit (the demo itself fails otherwise).
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::process::Command;
+
+use stretchcap_schemas::streams::{CellFrame, ReconstructedMesh, ReconstructionLatency};
+use stretchcap_sessions::StreamReader;
+
+#[test]
+fn a_short_demo_records_trains_reconstructs_live_and_reports() {
+    let exe = env!("CARGO_BIN_EXE_stretchcap");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = Command::new(exe)
+        .args(["demo", "--train-s", "30", "--test-s", "12", "--epochs", "15", "--quiet"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    eprintln!("{stdout}");
+    for model in ["mlp", "linear", "svr"] {
+        let line = stdout.lines().find(|l| l.starts_with(&format!("| {model} |"))).expect(model);
+        let cells: Vec<f64> = line.split('|').map(str::trim).filter_map(|c| c.parse().ok()).collect::<Vec<_>>();
+        let (mean, std, max) = (cells[0], cells[1], cells[2]);
+        assert!(mean.is_finite() && mean > 0.0 && mean < 15.0, "{model}: mean {mean} mm");
+        assert!(std >= 0.0 && max >= mean, "{model}: {line}");
+    }
+    assert!(stdout.contains("identical to the live ones"), "{stdout}");
+    for f in ["report.html", "accuracy.md", "plots/mlp-error.svg", "models/mlp/model.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // Every round the board delivered live was reconstructed, and its latency recorded.
+    let test = out.join("test");
+    let cells = StreamReader::<CellFrame>::open(&test).unwrap().read_all().unwrap();
+    let meshes = StreamReader::<ReconstructedMesh>::open(&test).unwrap().read_all().unwrap();
+    let latency = StreamReader::<ReconstructionLatency>::open(&test).unwrap().read_all().unwrap();
+    assert!(cells.len() >= 60, "{} cell frames in 12 s", cells.len());
+    assert_eq!(meshes.len(), cells.len());
+    assert_eq!(latency.len(), cells.len());
+    assert!(latency.iter().all(|l| l.latency_ns >= l.predict_ns + l.deform_ns));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("mlp"), "the report has no plots");
+}
