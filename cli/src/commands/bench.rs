@@ -81,6 +81,8 @@ pub enum BenchCommand {
     /// The paper-size MLP: a training step (and its optimizer share), an epoch of 8,800
     /// rows, batch-1 inference latency.
     Train(crate::commands::bench_train::Args),
+    /// The live path (model → mesh) per model size against the memory-bandwidth floor.
+    Live(crate::commands::bench_live::Args),
     /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
     /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
     Deform {
@@ -104,6 +106,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             crate::commands::bench_label::label(&scenario, frames, dropouts_per_min, seed, verbose)
         }
         BenchCommand::Train(a) => crate::commands::bench_train::run(a),
+        BenchCommand::Live(a) => crate::commands::bench_live::run(a),
         BenchCommand::Deform { scenario, iterations } => crate::commands::bench_label::deform(&scenario, iterations),
     }
 }

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_acq;
 pub mod bench_label;
+pub mod bench_live;
 pub mod bench_sim;
 pub mod bench_train;
 pub mod config;
