@@ -116,7 +116,7 @@ function decode(buf) {
            markers: floats.subarray(nvx + nc) };
 }
 
-let frames = 0, rendered = 0, lastHostNs = 0, fps = 0;
+let frames = 0, rendered = 0, lastHostNs = 0, fps = 0, mocapShown = 0;
 function show(f) {
   const h = f.header;
   if (f.vertices.length === positions.length) {
@@ -131,6 +131,7 @@ function show(f) {
   geometry.attributes.color.needsUpdate = true;
   setCloud(predicted, new Float32Array(f.markers));
   setCloud(mocap, new Float32Array(h.mocap.flat()));
+  mocapShown = h.mocap.length;
   drawLayout(f.area);
   // The take's round rate, from the rounds' host times (a page that lags does not lower it).
   const dt = (h.host_time_ns - lastHostNs) * 1e-9;
@@ -139,7 +140,8 @@ function show(f) {
   $("fps").textContent = `${fps.toFixed(1)} Hz`;
   $("latency").textContent =
     `${h.latency_ms.toFixed(1)} ms (model ${h.predict_ms.toFixed(1)}, mesh ${h.deform_ms.toFixed(1)})`;
-  $("round").textContent = `${h.round_seq}` + (h.dropped ? ` (${h.dropped} frames skipped)` : "");
+  $("round").textContent = `${h.round_seq}` + (h.dropped ? ` (${h.dropped} frames skipped)` : "") +
+    (h.mocap_round != null ? `, mocap labeled to round ${h.mocap_round}` : "");
   if (scene.timeline) {
     const t = scene.timeline, u = (h.host_time_ns - t.start_ns) / Math.max(1, t.end_ns - t.start_ns);
     $("timeline").style.display = "block";
@@ -171,7 +173,8 @@ function drawnPixels() {
 setInterval(() => {
   const d = drawnPixels();
   fetch("/api/report", { method: "POST", headers: { "content-type": "application/json" },
-    body: JSON.stringify({ frames, rendered, drawn_pixels: d.n, width: d.w, height: d.h, fps }) });
+    body: JSON.stringify({ frames, rendered, drawn_pixels: d.n, width: d.w, height: d.h, fps,
+                          mocap_markers: mocapShown }) });
 }, 1000);
 
 renderer.setAnimationLoop(() => {

@@ -63,6 +63,8 @@ pub struct LiveReconstruction {
     pub watchers: ReconstructorOutputs,
     /// Further receivers of the board's cell frames, e.g. a viewer.
     pub cell_watchers: Vec<Edge<Rows<CellFrame>>>,
+    /// Further receivers of the online labeler's rounds (with mocap), e.g. a viewer.
+    pub labeled_watchers: Vec<Edge<Rows<LabeledFrame>>>,
 }
 
 /// The online labeler of a live graph.
@@ -129,6 +131,7 @@ impl AcquisitionGraph {
                     out: LabelerOutputs {
                         assignments: spawner.edge("labeler->label_assignments", "recorder", &assignments),
                         frames: spawner.edge("labeler->labeled_frames", "recorder", &frames),
+                        watchers: spec.reconstruction.iter().flat_map(|r| r.labeled_watchers.iter().cloned()).collect(),
                     },
                     summary: Arc::default(),
                     online: Some(l.online),

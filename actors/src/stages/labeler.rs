@@ -37,6 +37,8 @@ pub struct LabelerOutputs {
     pub assignments: Edge<Rows<LabelAssignment>>,
     /// One row per round (or mocap frame).
     pub frames: Edge<Rows<LabeledFrame>>,
+    /// Further receivers of the rounds labeled online (e.g. a viewer).
+    pub watchers: Vec<Edge<Rows<LabeledFrame>>>,
 }
 
 /// The labeler stage's arguments.
@@ -162,6 +164,9 @@ impl Message<Rows<SyncedFrame>> for LabelerStage {
             }
         }
         if !rows.is_empty() {
+            for w in &self.args.out.watchers {
+                let _ = w.send(Rows(rows.clone())).await;
+            }
             let _ = self.args.out.frames.send(Rows(rows)).await;
         }
     }

@@ -26,6 +26,8 @@ pub struct FrameHeader {
     pub n_markers: usize,
     /// Labeled mocap markers in the sensor's local frame (the latest labeled round), if any.
     pub mocap: Vec<[f32; 3]>,
+    /// The round those mocap markers are from (labeling waits for the mocap, so it lags).
+    pub mocap_round: Option<u64>,
     /// Frames this viewer could not send to a slow page, so far.
     pub dropped: u64,
 }
@@ -84,6 +86,7 @@ mod tests {
                 n_cells: 3,
                 n_markers: 1,
                 mocap,
+                mocap_round: None,
                 dropped: 0,
             };
             let bytes = encode_frame(&h, &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]], &[1.0, 1.1, 0.9], &[[6.0, 7.0, 8.0]]);

@@ -36,6 +36,7 @@ pub struct ViewerStage {
     markers: BTreeMap<Key, Vec<[f32; 3]>>,
     meshes: BTreeMap<Key, Vec<[f32; 3]>>,
     mocap: Vec<[f32; 3]>,
+    mocap_round: Option<u64>,
 }
 
 impl Actor for ViewerStage {
@@ -50,6 +51,7 @@ impl Actor for ViewerStage {
             markers: BTreeMap::new(),
             meshes: BTreeMap::new(),
             mocap: Vec::new(),
+            mocap_round: None,
         })
     }
 
@@ -112,6 +114,7 @@ impl Message<Rows<LabeledFrame>> for ViewerStage {
     async fn handle(&mut self, msg: Rows<LabeledFrame>, _: &mut Context<Self, ()>) {
         if let Some(f) = msg.0.iter().rev().find(|f| !f.local_mm.is_empty()) {
             self.mocap = f.local_mm.iter().zip(&f.filled).filter(|(_, filled)| !**filled).map(|(p, _)| *p).collect();
+            self.mocap_round = Some(f.frame.0);
         }
     }
 }
@@ -137,6 +140,7 @@ impl Message<Rows<ReconstructionLatency>> for ViewerStage {
                 n_cells: cells.len(),
                 n_markers: markers.len(),
                 mocap: self.mocap.clone(),
+                mocap_round: self.mocap_round,
                 dropped: self.args.stage.meters().snapshot().get("viewer.dropped").copied().unwrap_or(0.0) as u64,
             };
             let frame = Arc::new(encode_frame(&header, &vertices, &cells, &markers));

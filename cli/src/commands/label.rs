@@ -136,6 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     out: LabelerOutputs {
                         assignments: spawner.edge("labeler->label_assignments", "recorder", &assignments),
                         frames: spawner.edge("labeler->labeled_frames", "recorder", &frames),
+                        watchers: Vec::new(),
                     },
                     summary: slot.clone(),
                     online: None,

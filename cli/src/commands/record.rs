@@ -144,6 +144,7 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
             live: true,
             watchers: ReconstructorOutputs::default(),
             cell_watchers: Vec::new(),
+            labeled_watchers: Vec::new(),
         }),
         None => None,
     };

@@ -105,6 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             live: false,
             watchers: ReconstructorOutputs::default(),
             cell_watchers: Vec::new(),
+            labeled_watchers: Vec::new(),
         });
     }
     let config = Arc::new(stretchcap_config::SessionConfig::new("replay", &args.out));

@@ -39,6 +39,7 @@ pub async fn attach_viewer(
     w.meshes.push(spawner.edge("reconstructor->viewer.mesh", "viewer", &stage));
     w.latency.push(spawner.edge("reconstructor->viewer.latency", "viewer", &stage));
     reconstruction.cell_watchers.push(spawner.edge("board->viewer", "viewer", &stage));
+    reconstruction.labeled_watchers.push(spawner.edge("labeler->viewer", "viewer", &stage));
     let server =
         ViewerServer::start(addr, &default_assets_dir(), scene, frames, spawner.events().meters().clone()).await?;
     eprintln!("viewer at http://{}/", server.addr());
