@@ -139,3 +139,32 @@ fn a_bad_layout_file_names_itself() -> Result<(), Box<dyn std::error::Error>> {
     assert!(err.contains("open.toml") && err.contains("outline is open"), "{err}");
     Ok(())
 }
+
+#[test]
+fn inspect_into_a_closed_pipe_ends_quietly() -> Result<(), Box<dyn std::error::Error>> {
+    // `stretchcap inspect S | head -1` where the reader has already gone: EPIPE on the
+    // first write, which must not be a panic.
+    let tmp = tempfile::tempdir()?;
+    let dir = tmp.path().join("s");
+    let session = Session::create(
+        &dir,
+        serde_json::json!({}),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        FlushPolicy::default(),
+    )?;
+    session.close(serde_json::json!({}))?;
+    drop(session);
+    for json in [false, true] {
+        let (reader, writer) = std::io::pipe()?;
+        drop(reader);
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_stretchcap"));
+        cmd.args(["inspect", dir.to_str().ok_or("path")?]);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.stdout(writer).stderr(std::process::Stdio::piped()).output()?;
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && !stderr.contains("panicked"), "json {json}: {:?} {stderr}", out.status);
+    }
+    Ok(())
+}

@@ -1,9 +1,12 @@
 //! `stretchcap inspect SESSION [--json]`.
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Context;
 use stretchcap_sessions::{SessionSummary, inspect};
+
+use crate::commands::stdout::emit;
 
 /// Arguments of `inspect`.
 #[derive(clap::Args, Debug)]
@@ -18,20 +21,17 @@ pub struct Args {
 /// Runs `inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = inspect(&args.session).with_context(|| format!("inspecting {}", args.session.display()))?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print_table(&summary);
-    }
-    Ok(())
+    if args.json { emit(&format!("{}\n", serde_json::to_string_pretty(&summary)?)) } else { emit(&table(&summary)) }
 }
 
 fn seconds(ns: Option<u64>) -> String {
     ns.map_or("-".into(), |t| format!("{:.3}", t as f64 * 1e-9))
 }
 
-fn print_table(s: &SessionSummary) {
-    println!(
+fn table(s: &SessionSummary) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
         "session {}  (format {}, stretchcap {}, {:?}{})",
         s.session_id,
         s.format_version,
@@ -39,9 +39,14 @@ fn print_table(s: &SessionSummary) {
         s.state,
         if s.busy { ", being written by another process" } else { "" }
     );
-    println!("{:<24} {:>10} {:>8} {:>12} {:>12} {:>7}", "stream", "rows", "segments", "first_s", "last_s", "schema");
+    let _ = writeln!(
+        t,
+        "{:<24} {:>10} {:>8} {:>12} {:>12} {:>7}",
+        "stream", "rows", "segments", "first_s", "last_s", "schema"
+    );
     for st in &s.streams {
-        println!(
+        let _ = writeln!(
+            t,
             "{:<24} {:>10} {:>8} {:>12} {:>12} {:>7}",
             st.name,
             st.rows,
@@ -51,18 +56,19 @@ fn print_table(s: &SessionSummary) {
             st.schema_version.map_or("-".into(), |v| format!("v{v}"))
         );
         for broken in &st.broken_segments {
-            println!("  ! {broken}");
+            let _ = writeln!(t, "  ! {broken}");
         }
         if st.open_wals > 0 {
-            println!("  {} write-ahead log(s) still open", st.open_wals);
+            let _ = writeln!(t, "  {} write-ahead log(s) still open", st.open_wals);
         }
     }
     if s.recovery.is_empty() {
-        println!("recovery: nothing to do ({} recoveries in the session's history)", s.recoveries_total);
+        let _ = writeln!(t, "recovery: nothing to do ({} recoveries in the session's history)", s.recoveries_total);
     } else {
-        println!("recovery: {} rows recovered", s.recovered_rows);
+        let _ = writeln!(t, "recovery: {} rows recovered", s.recovered_rows);
         for w in &s.recovery.wals {
-            println!(
+            let _ = writeln!(
+                t,
                 "  {}/{}: {} rows{}{}",
                 w.stream,
                 w.file,
@@ -76,4 +82,5 @@ fn print_table(s: &SessionSummary) {
             );
         }
     }
+    t
 }

@@ -26,6 +26,7 @@ pub mod sim;
 pub mod sim_args;
 pub mod simulate;
 pub mod status;
+pub mod stdout;
 pub mod study;
 pub mod train;
 pub mod view;
