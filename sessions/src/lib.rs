@@ -38,5 +38,5 @@ pub use inspect::{SessionSummary, StreamSummary, inspect};
 pub use manifest::{Anchors, FORMAT_VERSION, MANIFEST_FILE, Manifest, SessionState, SoftwareInfo, StreamInfo};
 pub use reader::{SegmentInfo, StreamReader, list_segments};
 pub use recovery::{RecoveredWal, RecoveryReport};
-pub use session::{Session, stream_names};
+pub use session::{REPLACED_DIR, Session, SetAside, stream_names};
 pub use writer::{FlushReport, StreamStats, StreamWriter};

@@ -24,6 +24,19 @@ pub struct Session {
     _lock: SessionLock,
 }
 
+/// Where [`Session::set_aside_stream`] keeps a stream being replaced.
+pub const REPLACED_DIR: &str = "replaced";
+
+/// A stream moved aside by [`Session::set_aside_stream`]; give it to
+/// [`Session::restore_stream`] or [`Session::discard_set_aside`].
+#[derive(Debug)]
+#[must_use = "a set-aside stream is restored or discarded"]
+pub struct SetAside {
+    name: String,
+    info: Option<StreamInfo>,
+    path: PathBuf,
+}
+
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
@@ -151,6 +164,63 @@ impl Session {
         let mut manifest = lock(&self.manifest);
         manifest.derived.insert(step.to_string(), note);
         manifest.write(&self.dir)
+    }
+
+    /// Moves stream `name` out of the way (to `SESSION/replaced/NAME`, where neither readers
+    /// nor recovery look) so that a derived stream can be made again without losing the old
+    /// one if making it fails: [`Session::restore_stream`] puts it back,
+    /// [`Session::discard_set_aside`] deletes it. A crash in between leaves the old stream
+    /// in `replaced/`. `None` if there was no such stream. Refused while it has a writer.
+    pub fn set_aside_stream(&self, name: &str) -> Result<Option<SetAside>, SessionError> {
+        let dir = stream_dir(&self.dir, name);
+        if lock(&self.active).contains(name) {
+            return Err(SessionError::Busy { path: dir, detail: format!("stream `{name}` has a writer") });
+        }
+        let mut manifest = lock(&self.manifest);
+        if !dir.exists() && !manifest.streams.contains_key(name) {
+            return Ok(None);
+        }
+        let parent = self.dir.join(REPLACED_DIR);
+        let path = parent.join(name);
+        std::fs::create_dir_all(&parent)
+            .map_err(SessionError::io(&parent, "creating the folder for replaced streams"))?;
+        if path.exists() {
+            // Left by a run that crashed after setting it aside: the stream in `streams/`
+            // (set aside again now) is the newer one.
+            std::fs::remove_dir_all(&path).map_err(SessionError::io(&path, "removing an old replaced stream"))?;
+        }
+        if dir.exists() {
+            std::fs::rename(&dir, &path).map_err(SessionError::io(&dir, "setting the stream aside"))?;
+        }
+        let info = manifest.streams.remove(name);
+        manifest.write(&self.dir)?;
+        Ok(Some(SetAside { name: name.to_string(), info, path }))
+    }
+
+    /// Puts a set-aside stream back, replacing whatever was made in its place.
+    pub fn restore_stream(&self, aside: SetAside) -> Result<(), SessionError> {
+        self.remove_stream(&aside.name)?;
+        let dir = stream_dir(&self.dir, &aside.name);
+        if aside.path.exists() {
+            std::fs::rename(&aside.path, &dir).map_err(SessionError::io(&aside.path, "restoring the stream"))?;
+        }
+        // The folder goes when the last set-aside stream has (it is refused while not empty).
+        let _ = std::fs::remove_dir(self.dir.join(REPLACED_DIR));
+        let mut manifest = lock(&self.manifest);
+        if let Some(info) = aside.info {
+            manifest.streams.insert(aside.name, info);
+        }
+        manifest.write(&self.dir)
+    }
+
+    /// Deletes a set-aside stream for good (its replacement was made).
+    pub fn discard_set_aside(&self, aside: SetAside) -> Result<(), SessionError> {
+        if aside.path.exists() {
+            std::fs::remove_dir_all(&aside.path)
+                .map_err(SessionError::io(&aside.path, "removing the replaced stream"))?;
+        }
+        let _ = std::fs::remove_dir(self.dir.join(REPLACED_DIR));
+        Ok(())
     }
 
     /// Removes stream `name` (its folder and manifest entry) so that a derived stream (e.g.

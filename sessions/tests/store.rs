@@ -310,3 +310,35 @@ fn a_derived_stream_can_be_removed_and_made_again() {
     assert_eq!(rows.iter().map(|f| f.frame.0).collect::<Vec<_>>(), vec![5]);
     assert!(!s.remove_stream("no_such_stream").unwrap());
 }
+
+#[test]
+fn a_stream_set_aside_comes_back_if_its_replacement_fails_and_goes_if_it_succeeds() {
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    let session = new_session(&dir, FlushPolicy::default());
+    let write = |range: std::ops::Range<u64>| {
+        let mut w = ok(session.writer::<MocapFrame>());
+        for i in range {
+            ok(w.append(frame(i), HostTimeNs(i)));
+        }
+        ok(w.close());
+    };
+    let read = || ok(ok(StreamReader::<MocapFrame>::open(&dir)).read_all()).len();
+    write(0..40);
+    assert!(ok(session.set_aside_stream("nothing_here")).is_none());
+
+    // A replacement that fails half-way: the old rows come back.
+    let aside = ok(session.set_aside_stream(MocapFrame::STREAM)).expect("the stream exists");
+    assert!(!ok(stretchcap_sessions::stream_names(&dir)).contains(MocapFrame::STREAM));
+    write(100..107);
+    ok(session.restore_stream(aside));
+    assert_eq!(read(), 40);
+    assert!(ok(stretchcap_sessions::Manifest::read(&dir)).streams.contains_key(MocapFrame::STREAM));
+
+    // A replacement that succeeds: the new rows stay and the old ones are gone.
+    let aside = ok(session.set_aside_stream(MocapFrame::STREAM)).expect("the stream exists");
+    write(200..210);
+    ok(session.discard_set_aside(aside));
+    assert_eq!(read(), 10);
+    assert!(!dir.join(stretchcap_sessions::REPLACED_DIR).exists());
+}

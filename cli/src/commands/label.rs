@@ -114,8 +114,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let (session, _) =
         Session::open(dir, FlushPolicy::default()).with_context(|| format!("opening {}", dir.display()))?;
+    // The previous labels stay until the new ones exist: a run that fails puts them back.
+    let mut previous = Vec::new();
     for s in [LabelAssignment::STREAM, LabeledFrame::STREAM] {
-        session.remove_stream(s)?;
+        previous.extend(session.set_aside_stream(s)?);
     }
     let slot = Arc::new(Mutex::new(None));
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
@@ -156,9 +158,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let outcome = slot.lock().unwrap_or_else(|p| p.into_inner()).take();
     let summary = match outcome {
         Some(Ok(s)) => s,
-        Some(Err(e)) => bail!("{}: {e}", dir.display()),
-        None => bail!("{}: the labeler did not run (stages: {status})", dir.display()),
+        failed => {
+            for p in previous {
+                session
+                    .restore_stream(p)
+                    .with_context(|| format!("{}: restoring the previous labels", dir.display()))?;
+            }
+            match failed {
+                Some(Err(e)) => bail!("{}: {e} (the previous labels, if any, are kept)", dir.display()),
+                _ => bail!("{}: the labeler did not run (stages: {status})", dir.display()),
+            }
+        }
     };
+    for p in previous {
+        session.discard_set_aside(p)?;
+    }
     let seconds = started.elapsed().as_secs_f64();
     session.note_derived(
         "label",
