@@ -130,9 +130,12 @@ fn record_captures_the_emulators_through_pty_and_udp() {
         assert!(err_ms.abs() < 1.0, "{source} clock off by {err_ms} ms");
     }
 
-    // Synchronized markers against the true markers at the same instant.
+    // Synchronized markers against the true markers at the same instant. The markers came
+    // from the mocap emulator, whose world started a few ms apart from the board's (two
+    // processes), so the round's instant is placed on the mocap's timeline: placing it on
+    // the board's made the check measure that start-up gap (0.3–2.5 mm from run to run).
     let truth_mocap = StreamReader::<TruthMocapFrame>::open(&truth).unwrap().read_all().unwrap();
-    let (mean, n) = common::synced_marker_error(&synced, &truth_mocap, board_world);
+    let (mean, n) = common::synced_marker_error(&synced, &truth_mocap, mocap_world);
     eprintln!("synchronized markers: mean {mean:.3} mm from the truth over {n} samples");
     assert!(n > 300, "{n} synchronized marker samples");
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
