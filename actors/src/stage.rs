@@ -215,3 +215,12 @@ pub fn resume_after_panic(stage: &StageContext, err: PanicError) -> ControlFlow<
     stage.begin_epoch();
     ControlFlow::Continue(())
 }
+
+/// Runs CPU-heavy `f` inside a stage without starving the runtime's other tasks (serial and
+/// UDP reads): on a multi-threaded runtime the worker hands its other tasks off first.
+pub(crate) fn heavy<T>(f: impl FnOnce() -> T) -> T {
+    match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
+        Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
+        _ => f(),
+    }
+}

@@ -16,16 +16,20 @@ fn stretchcap(args: &[&str]) -> std::process::Output {
     }
 }
 
+fn new_session(dir: &std::path::Path) -> Result<std::sync::Arc<Session>, Box<dyn std::error::Error>> {
+    Ok(Session::create(
+        dir,
+        serde_json::json!({}),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        FlushPolicy::default(),
+    )?)
+}
+
 #[test]
 fn inspect_json_is_the_documented_interface() -> Result<(), Box<dyn std::error::Error>> {
     let tmp = tempfile::tempdir()?;
     let dir = tmp.path().join("s");
-    let session = Session::create(
-        &dir,
-        serde_json::json!({}),
-        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        FlushPolicy::default(),
-    )?;
+    let session = new_session(&dir)?;
     let mut w = session.writer::<MocapFrame>()?;
     for i in 0..10u64 {
         let marker = MocapMarker { track_id: 1, x_mm: 0.0, y_mm: 0.0, z_mm: 0.0, residual_mm: 0.0, labeled: true };
@@ -146,12 +150,7 @@ fn inspect_into_a_closed_pipe_ends_quietly() -> Result<(), Box<dyn std::error::E
     // first write, which must not be a panic.
     let tmp = tempfile::tempdir()?;
     let dir = tmp.path().join("s");
-    let session = Session::create(
-        &dir,
-        serde_json::json!({}),
-        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        FlushPolicy::default(),
-    )?;
+    let session = new_session(&dir)?;
     session.close(serde_json::json!({}))?;
     drop(session);
     for json in [false, true] {

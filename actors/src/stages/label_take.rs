@@ -13,13 +13,22 @@ use stretchcap_label::{
 };
 use stretchcap_schemas::streams::{LabelAssignment, LabelStatus, LabeledFrame, MocapFrame, SyncedFrame};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
-use stretchcap_sensor::Layout;
 use stretchcap_sensor::mesh::{MeshParams, build_mesh};
+use stretchcap_sensor::{Layout, SensorMesh};
 
 /// The labeler's model of a layout: its rest mesh, marker vertices and frame markers
 /// (`frame_markers` overrides the layout's, as indices into its markers).
 pub fn marker_model(layout: &Layout, frame_markers: Option<[usize; 3]>) -> Result<MarkerModel, String> {
     let mesh = build_mesh(layout, MeshParams::default()).map_err(|e| format!("meshing the layout: {e}"))?;
+    marker_model_of_mesh(layout, &mesh, frame_markers)
+}
+
+/// [`marker_model`] from the layout's mesh, already built.
+pub fn marker_model_of_mesh(
+    layout: &Layout,
+    mesh: &SensorMesh,
+    frame_markers: Option<[usize; 3]>,
+) -> Result<MarkerModel, String> {
     let marker_vertices: Vec<u32> = layout.markers.iter().map(|&c| mesh.cell_center[c]).collect();
     let frame_markers = frame_markers.unwrap_or_else(|| layout.frame_marker_indices());
     if let Some(&f) = frame_markers.iter().find(|&&f| f >= marker_vertices.len()) {

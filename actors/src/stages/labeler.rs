@@ -18,17 +18,9 @@ use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel};
 use stretchcap_schemas::streams::{EventKind, LabelAssignment, LabeledFrame, MocapFrame, SyncedFrame};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
+use crate::stage::heavy;
 use crate::stages::label_take::{LabelSummary, assignment_row, label_take, labeled_row};
 use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
-
-/// Runs CPU-heavy `f` without starving the runtime's other tasks (serial and UDP reads):
-/// on a multi-threaded runtime the worker hands its other tasks off first.
-fn heavy<T>(f: impl FnOnce() -> T) -> T {
-    match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
-        Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
-        _ => f(),
-    }
-}
 
 /// Where the labeler sends what it makes.
 #[derive(Clone, Debug)]

@@ -15,6 +15,7 @@ use stretchcap_learn::Regressor;
 use stretchcap_reconstruct::{ReconstructError, ReconstructParams, Reconstructor};
 use stretchcap_schemas::streams::{CellFrame, EventKind, ModelPrediction, ReconstructedMesh, ReconstructionLatency};
 
+use crate::stage::heavy;
 use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
 
 /// Where the reconstructor sends what it makes.
@@ -143,14 +144,6 @@ impl ReconstructorStage {
                 latency_ns: done.saturating_sub(from),
             },
         ))
-    }
-}
-
-/// Runs CPU-heavy `f` without starving the runtime's other tasks (serial and UDP reads).
-fn heavy<T>(f: impl FnOnce() -> T) -> T {
-    match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
-        Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
-        _ => f(),
     }
 }
 

@@ -141,7 +141,7 @@ impl Message<Rows<ReconstructionLatency>> for ViewerStage {
                 n_markers: markers.len(),
                 mocap: self.mocap.clone(),
                 mocap_round: self.mocap_round,
-                dropped: self.args.stage.meters().snapshot().get("viewer.dropped").copied().unwrap_or(0.0) as u64,
+                dropped: self.args.stage.meters().get("viewer.dropped").unwrap_or(0.0) as u64,
             };
             let frame = Arc::new(encode_frame(&header, &vertices, &cells, &markers));
             // No page connected is not an error: the frame is simply not shown.

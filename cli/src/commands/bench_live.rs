@@ -14,6 +14,8 @@ use stretchcap_actors::stages::label_take::marker_model;
 use stretchcap_learn::{Dataset, LinearRegression, MlpConfig, MlpTrainer, Regressor};
 use stretchcap_reconstruct::{ReconstructParams, Reconstructor};
 
+use crate::commands::quantile::quantile;
+
 /// Arguments of `bench live`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -30,13 +32,6 @@ pub struct Args {
 
 fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Read bandwidth, GB/s, of a buffer of `bytes`: the best of a few integer sums (which the

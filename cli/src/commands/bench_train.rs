@@ -11,6 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use stretchcap_learn::mlp::{Adam, Mlp};
 use stretchcap_learn::{Dataset, MlpConfig, MlpTrainer};
 
+use crate::commands::quantile::quantile;
+
 /// Arguments of `bench train`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -47,10 +49,6 @@ fn synthetic(rows: usize, cells: usize, markers: usize) -> anyhow::Result<Datase
 
 fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Runs `bench train`.

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use stretchcap_learn::ErrorStats;
 use stretchcap_schemas::streams::ReconstructionLatency;
 
+use crate::commands::quantile::quantile;
+
 /// One model's line.
 #[derive(Debug)]
 pub struct ReportRow {
@@ -39,13 +41,6 @@ pub struct Latency {
     pub predict_ms: f64,
     /// Mean of the deformation's share.
     pub deform_ms: f64,
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 impl Latency {

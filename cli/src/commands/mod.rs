@@ -19,6 +19,7 @@ pub mod layout;
 pub mod mesh;
 pub mod pipeline;
 pub mod plot;
+pub mod quantile;
 pub mod reconstruction;
 pub mod record;
 pub mod replay;

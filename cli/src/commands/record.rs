@@ -12,10 +12,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, LiveReconstruction, OnlineLabeling};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, OnlineLabeling};
 use stretchcap_actors::stages::label_take::{label_params, marker_model};
 use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
-use stretchcap_actors::stages::reconstructor::ReconstructorOutputs;
 use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_config::{BoardSource, MocapSource};
@@ -138,15 +137,12 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     if args.view.is_some() && args.model.is_none() {
         bail!("--view shows the live reconstruction: it needs --model");
     }
-    let reconstruction = match &args.model {
-        Some(m) => Some(LiveReconstruction {
-            model: load_reconstruction(m, &layout)?,
-            live: true,
-            watchers: ReconstructorOutputs::default(),
-            cell_watchers: Vec::new(),
-            labeled_watchers: Vec::new(),
-        }),
-        None => None,
+    let (reconstruction, mesh) = match &args.model {
+        Some(m) => {
+            let l = load_reconstruction(m, &layout, true)?;
+            (Some(l.reconstruction), Some(l.mesh))
+        }
+        None => (None, None),
     };
     let clock = SystemClock::shared();
     let dir = args.out.clone().unwrap_or_else(|| {
@@ -180,8 +176,8 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let status = rt.block_on(async {
         let spawner = Spawner::new(config.clone(), clock.clone());
-        let viewer = match (args.view, spec.reconstruction.as_mut()) {
-            (Some(addr), Some(r)) => Some(attach_viewer(&spawner, addr, &layout, None, r).await?),
+        let viewer = match (args.view, spec.reconstruction.as_mut(), &mesh) {
+            (Some(addr), Some(r), Some(mesh)) => Some(attach_viewer(&spawner, addr, &layout.name, mesh, None, r).await?),
             _ => None,
         };
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;

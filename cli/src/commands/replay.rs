@@ -7,8 +7,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use stretchcap_actors::emulators::pace::Pace;
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, LiveReconstruction};
-use stretchcap_actors::stages::reconstructor::ReconstructorOutputs;
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_actors::stages::replay_source::{read_raw, replay_raw};
 use stretchcap_actors::viewer::Timeline;
 use stretchcap_actors::{Spawner, SystemClock};
@@ -99,14 +98,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut spec = GraphSpec::replay(&layout, ne555, eps, d, natnet);
     spec.mocap = !datagrams.is_empty();
+    let mut mesh = None;
     if let Some(m) = &args.model {
-        spec.reconstruction = Some(LiveReconstruction {
-            model: load_reconstruction(m, &layout)?,
-            live: false,
-            watchers: ReconstructorOutputs::default(),
-            cell_watchers: Vec::new(),
-            labeled_watchers: Vec::new(),
-        });
+        let l = load_reconstruction(m, &layout, false)?;
+        spec.reconstruction = Some(l.reconstruction);
+        mesh = Some(l.mesh);
     }
     let config = Arc::new(stretchcap_config::SessionConfig::new("replay", &args.out));
     let record = serde_json::json!({
@@ -122,8 +118,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let (stats, status) = rt.block_on(async {
         let spawner = Spawner::new(config, SystemClock::shared());
-        let viewer = match (args.view, spec.reconstruction.as_mut()) {
-            (Some(addr), Some(r)) => Some(attach_viewer(&spawner, addr, &layout, timeline, r).await?),
+        let viewer = match (args.view, spec.reconstruction.as_mut(), &mesh) {
+            (Some(addr), Some(r), Some(mesh)) => {
+                Some(attach_viewer(&spawner, addr, &layout.name, mesh, timeline, r).await?)
+            }
             _ => None,
         };
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;

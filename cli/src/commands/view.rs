@@ -3,30 +3,28 @@
 
 use std::net::SocketAddr;
 
-use anyhow::Context;
 use stretchcap_actors::Spawner;
 use stretchcap_actors::graph::LiveReconstruction;
 use stretchcap_actors::viewer::{Scene, Timeline, ViewerArgs, ViewerServer, ViewerStage, default_assets_dir};
-use stretchcap_sensor::Layout;
-use stretchcap_sensor::mesh::{MeshParams, build_mesh};
+use stretchcap_sensor::SensorMesh;
 
 /// Frames a page may fall behind before it misses some.
 const PAGE_QUEUE: usize = 16;
 
 /// Spawns the viewer stage under `spawner`, hooks it to `reconstruction`'s outputs and the
-/// board's cell frames, and starts serving at `addr`.
+/// board's cell frames, and starts serving the scene of `mesh` (layout `name`) at `addr`.
 pub async fn attach_viewer(
     spawner: &Spawner,
     addr: SocketAddr,
-    layout: &Layout,
+    name: &str,
+    mesh: &SensorMesh,
     timeline: Option<Timeline>,
     reconstruction: &mut LiveReconstruction,
 ) -> anyhow::Result<ViewerServer> {
     if !addr.ip().is_loopback() {
         eprintln!("warning: the viewer listens on {addr}, beyond this machine; it has no authentication");
     }
-    let mesh = build_mesh(layout, MeshParams::default()).context("meshing the layout for the viewer")?;
-    let scene = Scene::new(&layout.name, &mesh, &reconstruction.model.marker_vertices, timeline);
+    let scene = Scene::new(name, mesh, &reconstruction.model.marker_vertices, timeline);
     let (frames, _) = tokio::sync::broadcast::channel(PAGE_QUEUE);
     let stage = spawner
         .supervise::<ViewerStage>(
