@@ -10,8 +10,19 @@
 //! delay measurements", 1999). Its solution is the lower convex hull's edge above the mean
 //! device time, so windows whose minima were delayed (a burst after a stall, a busy host)
 //! do not move it at all, where least squares would tilt the drift.
+//!
+//! A device clock that jumps (a restarted mocap server, a board whose clock was set) is
+//! detected, and the estimator starts over: a sample whose device time runs backwards by
+//! more than the tolerance (a reordered datagram runs back by milliseconds), or
+//! that arrived more than [`JUMP_TOLERANCE_NS`] before the fitted line allows (arrivals are
+//! never early, so its clock leapt forward). A host stall only makes arrivals late, so it
+//! is never taken for a jump.
 
 use std::collections::VecDeque;
+
+/// How far a sample may arrive before the fitted line, or its device time run backwards,
+/// before the clock counts as jumped, ns.
+pub const JUMP_TOLERANCE_NS: f64 = 1e9;
 
 /// A fitted mapping from device time to host time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,6 +57,7 @@ pub struct ClockEstimator {
     minima: VecDeque<(f64, f64)>,
     current: Option<(i64, f64, f64)>,
     min_windows: usize,
+    last_device_us: Option<f64>,
 }
 
 impl ClockEstimator {
@@ -58,11 +70,26 @@ impl ClockEstimator {
             minima: VecDeque::new(),
             current: None,
             min_windows: min_windows.max(2),
+            last_device_us: None,
         }
     }
 
     /// Adds a sample: data stamped `device_us` by the device arrived at host `host_ns`.
-    pub fn push(&mut self, device_us: f64, host_ns: u64) {
+    /// Returns whether the device clock jumped there (the estimator then started over from
+    /// this sample).
+    pub fn push(&mut self, device_us: f64, host_ns: u64) -> bool {
+        let backwards = self.last_device_us.is_some_and(|last| device_us < last - JUMP_TOLERANCE_NS * 1e-3);
+        let early = self.fit().is_some_and(|f| (host_ns as f64) < f.host_ns(device_us) - JUMP_TOLERANCE_NS);
+        let jumped = backwards || early;
+        if jumped {
+            self.reset();
+        }
+        self.last_device_us = Some(self.last_device_us.map_or(device_us, |l| l.max(device_us)));
+        self.add(device_us, host_ns);
+        jumped
+    }
+
+    fn add(&mut self, device_us: f64, host_ns: u64) {
         let bin = (device_us / self.window_us).floor() as i64;
         let delay = host_ns as f64 - device_us * 1e3;
         match self.current {
@@ -86,6 +113,7 @@ impl ClockEstimator {
     pub fn reset(&mut self) {
         self.minima.clear();
         self.current = None;
+        self.last_device_us = None;
     }
 
     /// The current fit, once enough windows are complete.
@@ -168,5 +196,37 @@ mod tests {
         assert!(fit.drift_ppm.abs() < 20.0, "drift {} ppm", fit.drift_ppm);
         let err_ns = fit.host_ns(device) - device * 1e3 - 50_000.0;
         assert!(err_ns.abs() < 20_000.0, "error {err_ns} ns");
+    }
+
+    #[test]
+    fn a_clock_that_jumps_is_detected_and_fitted_anew_but_a_stall_is_not_a_jump() {
+        let mut est = ClockEstimator::new(1.0, 30, 5);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut jumps = Vec::new();
+        // 20 s of device clock = host − 5 s, then a restart (device time back to 0 at host 25 s),
+        // then a forward leap of 100 s at host 45 s; a 3 s host stall at host 35 s.
+        let mut host = 5.0e9;
+        let mut i = 0;
+        while host < 60.0e9 {
+            host += 1e6;
+            i += 1;
+            let device_us = if host < 25.0e9 {
+                (host - 5.0e9) * 1e-3
+            } else if host < 45.0e9 {
+                (host - 25.0e9) * 1e-3
+            } else {
+                (host - 25.0e9) * 1e-3 + 100.0e6
+            };
+            let stall = if (35.0e9..38.0e9).contains(&host) { 38.0e9 - host } else { 0.0 };
+            let arrival = host + 100_000.0 + rng.random_range(0.0..200_000.0) + stall;
+            if est.push(device_us, arrival as u64) {
+                jumps.push((i, host));
+            }
+        }
+        assert_eq!(jumps.len(), 2, "{jumps:?}");
+        assert!((jumps[0].1 - 25.0e9).abs() < 2e6 && (jumps[1].1 - 45.0e9).abs() < 2e6, "{jumps:?}");
+        let fit = est.fit().unwrap();
+        let device_now = (host - 25.0e9) * 1e-3 + 100.0e6;
+        assert!((fit.host_ns(device_now) - host - 100_000.0).abs() < 50_000.0);
     }
 }

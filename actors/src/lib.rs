@@ -39,7 +39,7 @@ pub use edge::{Edge, EdgeStats};
 pub use error::SpineError;
 pub use events::EventSink;
 pub use messages::{CloseStream, Drain, Rows};
-pub use meters::Meters;
+pub use meters::{MeterKind, Meters};
 pub use recorder::{Recorder, RecorderArgs};
 pub use stage::{StageContext, StageRegistry, StageState, StageStatus, restart_in_place, resume_after_panic};
 pub use stretchcap_schemas::{Clock, ManualClock, SharedClock, SystemClock};

@@ -8,7 +8,16 @@ use std::sync::{Arc, Mutex};
 /// session. Names are `stage.what`, e.g. `board.rounds` or `clock.mocap.offset_ms`.
 #[derive(Clone, Debug, Default)]
 pub struct Meters {
-    inner: Arc<Mutex<BTreeMap<String, f64>>>,
+    inner: Arc<Mutex<BTreeMap<String, (f64, MeterKind)>>>,
+}
+
+/// Whether a meter sums or keeps the last value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeterKind {
+    /// A monotonic sum (`add`).
+    Counter,
+    /// The last value (`set`).
+    Gauge,
 }
 
 impl Meters {
@@ -17,9 +26,9 @@ impl Meters {
         let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
         // Counted per frame: allocate the name only the first time.
         match map.get_mut(name) {
-            Some(v) => *v += n as f64,
+            Some((v, _)) => *v += n as f64,
             None => {
-                map.insert(name.to_string(), n as f64);
+                map.insert(name.to_string(), (n as f64, MeterKind::Counter));
             }
         }
     }
@@ -28,20 +37,25 @@ impl Meters {
     pub fn set(&self, name: &str, value: f64) {
         let mut map = self.inner.lock().unwrap_or_else(|p| p.into_inner());
         match map.get_mut(name) {
-            Some(v) => *v = value,
+            Some((v, _)) => *v = value,
             None => {
-                map.insert(name.to_string(), value);
+                map.insert(name.to_string(), (value, MeterKind::Gauge));
             }
         }
     }
 
     /// The current value of `name`, if it was ever touched.
     pub fn get(&self, name: &str) -> Option<f64> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner()).get(name).copied()
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).get(name).map(|(v, _)| *v)
     }
 
     /// Every meter's current value.
     pub fn snapshot(&self) -> BTreeMap<String, f64> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).iter().map(|(k, (v, _))| (k.clone(), *v)).collect()
+    }
+
+    /// Every meter's current value and kind.
+    pub fn typed_snapshot(&self) -> BTreeMap<String, (f64, MeterKind)> {
         self.inner.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 }
@@ -62,5 +76,7 @@ mod tests {
         assert_eq!(shared.get("clock.board.offset_ms"), Some(-0.25));
         assert_eq!(m.get("nothing"), None);
         assert_eq!(m.snapshot().len(), 2);
+        assert_eq!(m.typed_snapshot()["board.rounds"], (5.0, MeterKind::Counter));
+        assert_eq!(m.typed_snapshot()["clock.board.offset_ms"].1, MeterKind::Gauge);
     }
 }

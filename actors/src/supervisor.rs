@@ -24,6 +24,9 @@ type StageIds = Arc<Mutex<HashMap<ActorId, String>>>;
 /// A named stage that can be asked to handle message `M` and reply when done.
 type Named<M> = (String, ReplyRecipient<M, (), Infallible>);
 
+/// Reads how many messages wait in one stage's mailbox (`None` once the stage is gone).
+type DepthProbe = Box<dyn Fn() -> Option<usize> + Send + Sync>;
+
 /// The supervisor's arguments.
 #[derive(Clone, Debug)]
 pub struct SupervisorArgs {
@@ -90,6 +93,7 @@ pub struct Spawner {
     drain_order: Mutex<Vec<Named<Drain>>>,
     events_recorder: Mutex<Option<ReplyRecipient<Drain, (), Infallible>>>,
     closers: Mutex<Vec<Named<CloseStream>>>,
+    depths: Mutex<Vec<(String, DepthProbe)>>,
 }
 
 fn stage_kind(name: &str) -> &str {
@@ -113,6 +117,7 @@ impl Spawner {
             drain_order: Mutex::new(Vec::new()),
             events_recorder: Mutex::new(None),
             closers: Mutex::new(Vec::new()),
+            depths: Mutex::new(Vec::new()),
         }
     }
 
@@ -169,7 +174,19 @@ impl Spawner {
         // kameo drops if one of them panics: nobody may send before the stage is up.
         actor_ref.wait_for_startup().await;
         self.ids.lock().unwrap_or_else(|p| p.into_inner()).insert(actor_ref.id(), name.to_string());
+        let weak = actor_ref.downgrade();
+        let probe: DepthProbe = Box::new(move || {
+            let sender = weak.upgrade()?.mailbox_sender().clone();
+            Some(sender.max_capacity()?.saturating_sub(sender.capacity()?))
+        });
+        self.depths.lock().unwrap_or_else(|p| p.into_inner()).push((name.to_string(), probe));
         actor_ref
+    }
+
+    /// How many messages wait in each running stage's mailbox now.
+    pub fn queue_depths(&self) -> Vec<(String, usize)> {
+        let depths = self.depths.lock().unwrap_or_else(|p| p.into_inner());
+        depths.iter().filter_map(|(name, probe)| Some((name.clone(), probe()?))).collect()
     }
 
     /// A typed edge named `name` into `to`, with the receiving stage's full-queue policy.

@@ -83,7 +83,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
         stop_rx.clone(),
     ));
     let natnet = tokio::spawn(run_natnet_source(
-        NatNetSourceConfig { server_command: command, bind: "127.0.0.1:0".parse().unwrap(), version: params.natnet },
+        NatNetSourceConfig::new(command, "127.0.0.1:0".parse().unwrap(), params.natnet),
         graph.datagram_input().unwrap(),
         graph.server_input().unwrap(),
         clock.clone(),

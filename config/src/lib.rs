@@ -7,6 +7,7 @@
 mod error;
 mod model;
 mod parse;
+mod serve;
 
 pub use error::ConfigError;
 pub use model::{
@@ -14,3 +15,4 @@ pub use model::{
     Sources, StageConfig,
 };
 pub use parse::{load, load_toml, parse_str, parse_toml};
+pub use serve::{EmulatorsConfig, ServeConfig};

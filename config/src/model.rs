@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 use stretchcap_sessions::FlushPolicy;
 
+use crate::serve::{EmulatorsConfig, ServeConfig};
+
 /// The stages a session graph can contain; `[stages.NAME]` must name one of them.
 pub const KNOWN_STAGES: &[&str] =
     &["board", "mocap", "synchronizer", "labeler", "trainer", "reconstructor", "recorder"];
@@ -28,6 +30,12 @@ pub struct SessionConfig {
     /// The labeler's settings.
     #[serde(default)]
     pub label: LabelConfig,
+    /// The capture service's settings (`stretchcap serve`).
+    #[serde(default)]
+    pub serve: ServeConfig,
+    /// Emulated devices the capture service starts itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub emulators: Option<EmulatorsConfig>,
 }
 
 /// `[label]`: the labeler (the paper's Section 5.1).
@@ -207,6 +215,8 @@ impl SessionConfig {
             sources: Sources::default(),
             stages: BTreeMap::new(),
             label: LabelConfig::default(),
+            serve: ServeConfig::default(),
+            emulators: None,
         }
     }
 

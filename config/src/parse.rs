@@ -67,6 +67,9 @@ fn resolve_paths(config: &mut SessionConfig, base: &Path) {
     if let Some(BoardSource::Replay { session }) = &mut config.sources.board {
         *session = absolute(base, session);
     }
+    if let Some(model) = &config.serve.model {
+        config.serve.model = Some(absolute(base, model));
+    }
     match &mut config.sources.mocap {
         Some(MocapSource::Replay { session }) => *session = absolute(base, session),
         Some(MocapSource::C3d { file }) => *file = absolute(base, file),
@@ -106,6 +109,28 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
         }
         if stage.mailbox == 0 {
             return Err(value(&format!("stages.{name}.mailbox"), "must be at least 1".into()));
+        }
+    }
+    if config.serve.listen.parse::<std::net::SocketAddr>().is_err() {
+        return Err(value("serve.listen", format!("{:?} is not an address like 127.0.0.1:7878", config.serve.listen)));
+    }
+    if let Some(view) = &config.serve.view
+        && view.parse::<std::net::SocketAddr>().is_err()
+    {
+        return Err(value("serve.view", format!("{view:?} is not an address like 127.0.0.1:8080")));
+    }
+    if let Some(e) = &config.emulators {
+        if !(e.speed > 0.0 && e.speed.is_finite()) {
+            return Err(value("emulators.speed", "must be a positive number".into()));
+        }
+        if !(e.run_s > 0.0 && e.run_s.is_finite()) {
+            return Err(value("emulators.run_s", "must be a positive number of seconds".into()));
+        }
+        if !matches!(config.sources.board, Some(BoardSource::Serial { .. })) {
+            return Err(value(
+                "emulators",
+                "needs [sources.board] kind = \"serial\": its port is the emulator's pty link".into(),
+            ));
         }
     }
     if let Some(BoardSource::Serial { port, baud }) = &config.sources.board {

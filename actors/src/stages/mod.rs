@@ -12,6 +12,7 @@ pub mod natnet_source;
 pub mod reconstructor;
 pub mod replay_source;
 pub mod serial_source;
+pub mod source_switch;
 pub mod synchronizer;
 pub mod trainer;
 pub mod training_data;

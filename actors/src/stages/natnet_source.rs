@@ -22,6 +22,17 @@ pub struct NatNetSourceConfig {
     pub bind: SocketAddr,
     /// The version to announce in NAT_CONNECT.
     pub version: NatNetVersion,
+    /// After this long without a datagram from a connected server, connect again (a
+    /// restarted server has forgotten its clients).
+    pub silence: Duration,
+}
+
+impl NatNetSourceConfig {
+    /// The client of the server whose command socket is `server_command`, bound at `bind`,
+    /// reconnecting after 2 s of silence.
+    pub fn new(server_command: SocketAddr, bind: SocketAddr, version: NatNetVersion) -> Self {
+        NatNetSourceConfig { server_command, bind, version, silence: Duration::from_secs(2) }
+    }
 }
 
 /// Runs the client until `stop` turns true.
@@ -39,6 +50,8 @@ pub async fn run_natnet_source(
     let mut server_data: Option<SocketAddr> = None;
     let mut retry = tokio::time::interval(Duration::from_millis(500));
     let mut keepalive = tokio::time::interval(Duration::from_secs(1));
+    let mut last_data_ns = clock.now().0;
+    let silence_ns = u64::try_from(config.silence.as_nanos()).unwrap_or(u64::MAX);
     loop {
         tokio::select! {
             _ = stop.changed() => return Ok(()),
@@ -46,6 +59,11 @@ pub async fn run_natnet_source(
                 socket.send_to(&connect, config.server_command).await?;
             }
             _ = keepalive.tick(), if server_data.is_some() => {
+                if clock.now().0.saturating_sub(last_data_ns) > silence_ns {
+                    // The server went quiet: it may have restarted. Connect again.
+                    server_data = None;
+                    continue;
+                }
                 if let Some(to) = server_data {
                     let _ = socket.send_to(&keepalive_msg, to).await;
                 }
@@ -54,6 +72,7 @@ pub async fn run_natnet_source(
                 // An ICMP error from a server not yet up must not end the client.
                 let Ok((n, from)) = r else { continue };
                 let now = clock.now();
+                last_data_ns = now.0;
                 if from == config.server_command {
                     if let Ok(Packet::ServerInfo(info)) = natnet::decode_packet(&buf[..n], config.version) {
                         let data = SocketAddr::new(from.ip(), info.data_port);

@@ -21,7 +21,7 @@ use kameo::message::{Context, Message};
 use stretchcap_acquire::{ClockEstimator, TrackBuffer};
 use stretchcap_schemas::HostTimeNs;
 use stretchcap_schemas::streams::{
-    BoardReading, CellFrame, ClockEstimate, MocapFrame, SyncQuality, SyncedFrame, SyncedMarker,
+    BoardReading, CellFrame, ClockEstimate, EventKind, MocapFrame, SyncQuality, SyncedFrame, SyncedMarker,
 };
 
 use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
@@ -105,6 +105,12 @@ impl Actor for Synchronizer {
 }
 
 impl Synchronizer {
+    /// A source's clock jumped (a restarted server, a reset): its fit starts over.
+    fn clock_jumped(&self, source: &str) {
+        self.args.stage.meters().add(&format!("clock.{source}.jumps"), 1);
+        self.args.stage.emit(EventKind::Gap, 1, format!("{source} clock jumped: its fit starts over"));
+    }
+
     /// Feeds the clock fits and the track buffer every sample that arrived by `board_by`
     /// (board) and `mocap_by` (mocap), in arrival order.
     fn advance(&mut self, board_by: u64, mocap_by: u64) {
@@ -118,11 +124,15 @@ impl Synchronizer {
                 self.board.reset();
                 self.board_epoch = Some(epoch);
             }
-            self.board.push(device_us as f64, host_ns);
+            if self.board.push(device_us as f64, host_ns) {
+                self.clock_jumped("board");
+            }
         }
         while self.mocap_frames.front().is_some_and(|f| f.host_time_ns.0 <= mocap_by) {
             let Some(f) = self.mocap_frames.pop_front() else { break };
-            self.mocap.push(f.transmit_time_s * 1e6, f.host_time_ns.0);
+            if self.mocap.push(f.transmit_time_s * 1e6, f.host_time_ns.0) {
+                self.clock_jumped("mocap");
+            }
             if let Some(fit) = self.mocap.fit() {
                 let t = fit.host_ns(f.mocap_time_s * 1e6).round().max(0.0) as u64;
                 self.tracks.push(t, f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm])).collect());

@@ -6,6 +6,7 @@ pub mod bench_label;
 pub mod bench_live;
 pub mod bench_sim;
 pub mod bench_train;
+pub mod capture_setup;
 pub mod config;
 pub mod demo;
 pub mod demo_report;

@@ -12,17 +12,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec, OnlineLabeling};
-use stretchcap_actors::stages::label_take::{label_params, marker_model};
-use stretchcap_actors::stages::natnet_source::{NatNetSourceConfig, run_natnet_source};
-use stretchcap_actors::stages::serial_source::{SerialSourceConfig, run_serial_source};
+use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_actors::stages::natnet_source::run_natnet_source;
+use stretchcap_actors::stages::serial_source::run_serial_source;
 use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_config::{BoardSource, MocapSource};
-use stretchcap_label::online::OnlineParams;
-use stretchcap_protocol::natnet::NatNetVersion;
-use stretchcap_sensor::Layout;
-use stretchcap_sensor::physics::Ne555;
 use stretchcap_sessions::{Anchors, Session};
+
+use crate::commands::capture_setup::{LabLayout, lab_layout, live_graph, live_sources};
 
 use crate::commands::reconstruction::load_reconstruction;
 use crate::commands::status::StatusLine;
@@ -98,42 +94,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Records a session (with the mocap if `with_mocap` and configured) and returns its directory.
 pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     let config = Arc::new(stretchcap_config::load(&args.config)?);
-    let Some(layout_path) = &config.session.layout else {
-        bail!("{}: session.layout: recording needs the sensor layout", args.config.display());
-    };
-    let text = std::fs::read_to_string(layout_path).with_context(|| format!("reading {}", layout_path.display()))?;
-    let layout = Layout::from_toml(&text, &layout_path.display().to_string())?;
-    let (port, baud) = match &config.sources.board {
-        Some(BoardSource::Serial { port, baud }) => (port.clone(), *baud),
-        Some(BoardSource::Replay { session }) => {
-            bail!("sources.board replays {}: use `stretchcap replay {}`", session.display(), session.display())
-        }
-        None => bail!("{}: sources.board: recording needs the board", args.config.display()),
-    };
-    let natnet = match &config.sources.mocap {
-        Some(MocapSource::Natnet { server, command_port, data_port, .. }) => {
-            let ip: std::net::IpAddr =
-                server.parse().with_context(|| format!("sources.mocap.server: {server:?} is not an IP address"))?;
-            let bind = if ip.is_loopback() { "127.0.0.1" } else { "0.0.0.0" };
-            Some(NatNetSourceConfig {
-                server_command: std::net::SocketAddr::new(ip, *command_port),
-                bind: format!("{bind}:{data_port}").parse()?,
-                version: NatNetVersion { major: 4, minor: 1 },
-            })
-        }
-        Some(MocapSource::Replay { session }) => {
-            bail!("sources.mocap replays {}: use `stretchcap replay`", session.display())
-        }
-        Some(MocapSource::C3d { file }) => {
-            bail!(
-                "sources.mocap is the C3D file {}: a file is not a live source; import it with `stretchcap import mocap {}`",
-                file.display(),
-                file.display()
-            )
-        }
-        None => None,
-    };
-    let natnet = natnet.filter(|_| with_mocap);
+    let LabLayout { layout, toml: text } = lab_layout(&config, &args.config)?;
+    let sources = live_sources(&config, &args.config)?;
+    let natnet = sources.natnet.filter(|_| with_mocap);
     if args.view.is_some() && args.model.is_none() {
         bail!("--view shows the live reconstruction: it needs --model");
     }
@@ -154,25 +117,7 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
     resolved["layout_toml"] = serde_json::Value::String(text);
     let session = Session::create(&dir, resolved, anchors, config.flush)
         .with_context(|| format!("creating {}", dir.display()))?;
-    // The sensor's ε_r and dielectric thickness are the simulator's defaults (docs/simulator.md).
-    let labeler = if config.label.online && natnet.is_some() {
-        let model = marker_model(&layout, config.label.frame_markers).map_err(|e| anyhow::anyhow!("[label]: {e}"))?;
-        Some(OnlineLabeling {
-            model,
-            params: label_params(&config.label),
-            online: OnlineParams::default(),
-            fill: config.label.fill,
-        })
-    } else {
-        None
-    };
-    let mut spec = GraphSpec {
-        mocap: natnet.is_some(),
-        sync_wait_ns: 500_000_000,
-        labeler,
-        reconstruction,
-        ..GraphSpec::replay(&layout, Ne555::default(), 2.8, 0.2, NatNetVersion { major: 4, minor: 1 })
-    };
+    let mut spec = GraphSpec { reconstruction, ..live_graph(&config, &layout, natnet.is_some())? };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let status = rt.block_on(async {
         let spawner = Spawner::new(config.clone(), clock.clone());
@@ -183,7 +128,7 @@ pub fn capture(args: Args, with_mocap: bool) -> anyhow::Result<PathBuf> {
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
         let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
         let serial = tokio::spawn(run_serial_source(
-            SerialSourceConfig::new(&port, baud),
+            sources.serial,
             graph.serial_input(),
             graph.port_events(),
             clock.clone(),
