@@ -21,7 +21,7 @@ use crate::stages::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, 
 use crate::stages::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
 use crate::stages::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
 use crate::stages::reconstructor::{ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage};
-use crate::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs};
+use crate::stages::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WarmClocks};
 use crate::{Edge, Rows, Spawner};
 
 /// What the graph needs to know about the sensor and the mocap.
@@ -50,6 +50,8 @@ pub struct GraphSpec {
     pub labeler: Option<OnlineLabeling>,
     /// Reconstruct every cell frame into a dense mesh.
     pub reconstruction: Option<LiveReconstruction>,
+    /// Clock fits carried from session to session (the capture service).
+    pub warm_clocks: Option<WarmClocks>,
 }
 
 /// The live reconstructor of a graph.
@@ -103,6 +105,7 @@ impl GraphSpec {
             record_raw: true,
             labeler: None,
             reconstruction: None,
+            warm_clocks: None,
         }
     }
 }
@@ -150,6 +153,7 @@ impl AcquisitionGraph {
                     wait_ns: spec.sync_wait_ns,
                     margin_ns: spec.sync_margin_ns,
                     expect_mocap: spec.mocap,
+                    warm: spec.warm_clocks.clone(),
                     out: SyncOutputs {
                         synced: std::iter::once(spawner.edge("synchronizer->synced_frames", "recorder", &synced))
                             .chain(labeler.iter().map(|l| spawner.edge("synchronizer->labeler", "labeler", l)))

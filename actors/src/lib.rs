@@ -43,4 +43,4 @@ pub use meters::{MeterKind, Meters};
 pub use recorder::{Recorder, RecorderArgs};
 pub use stage::{StageContext, StageRegistry, StageState, StageStatus, restart_in_place, resume_after_panic};
 pub use stretchcap_schemas::{Clock, ManualClock, SharedClock, SystemClock};
-pub use supervisor::{SessionSupervisor, Spawner, SupervisorArgs};
+pub use supervisor::{QueueDepths, SessionSupervisor, Spawner, SupervisorArgs};

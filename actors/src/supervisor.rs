@@ -27,6 +27,25 @@ type Named<M> = (String, ReplyRecipient<M, (), Infallible>);
 /// Reads how many messages wait in one stage's mailbox (`None` once the stage is gone).
 type DepthProbe = Box<dyn Fn() -> Option<usize> + Send + Sync>;
 
+/// Reads how many messages wait in each stage's mailbox; a cheap handle that outlives
+/// nothing (a stage that is gone is left out).
+#[derive(Clone, Default)]
+pub struct QueueDepths(Arc<Mutex<Vec<(String, DepthProbe)>>>);
+
+impl QueueDepths {
+    /// Every running stage's mailbox depth now.
+    pub fn read(&self) -> Vec<(String, usize)> {
+        let depths = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        depths.iter().filter_map(|(name, probe)| Some((name.clone(), probe()?))).collect()
+    }
+}
+
+impl std::fmt::Debug for QueueDepths {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QueueDepths").finish_non_exhaustive()
+    }
+}
+
 /// The supervisor's arguments.
 #[derive(Clone, Debug)]
 pub struct SupervisorArgs {
@@ -93,7 +112,7 @@ pub struct Spawner {
     drain_order: Mutex<Vec<Named<Drain>>>,
     events_recorder: Mutex<Option<ReplyRecipient<Drain, (), Infallible>>>,
     closers: Mutex<Vec<Named<CloseStream>>>,
-    depths: Mutex<Vec<(String, DepthProbe)>>,
+    depths: QueueDepths,
 }
 
 fn stage_kind(name: &str) -> &str {
@@ -117,7 +136,7 @@ impl Spawner {
             drain_order: Mutex::new(Vec::new()),
             events_recorder: Mutex::new(None),
             closers: Mutex::new(Vec::new()),
-            depths: Mutex::new(Vec::new()),
+            depths: QueueDepths::default(),
         }
     }
 
@@ -179,14 +198,13 @@ impl Spawner {
             let sender = weak.upgrade()?.mailbox_sender().clone();
             Some(sender.max_capacity()?.saturating_sub(sender.capacity()?))
         });
-        self.depths.lock().unwrap_or_else(|p| p.into_inner()).push((name.to_string(), probe));
+        self.depths.0.lock().unwrap_or_else(|p| p.into_inner()).push((name.to_string(), probe));
         actor_ref
     }
 
-    /// How many messages wait in each running stage's mailbox now.
-    pub fn queue_depths(&self) -> Vec<(String, usize)> {
-        let depths = self.depths.lock().unwrap_or_else(|p| p.into_inner());
-        depths.iter().filter_map(|(name, probe)| Some((name.clone(), probe()?))).collect()
+    /// The mailbox depths of this session's stages.
+    pub fn queue_depths(&self) -> QueueDepths {
+        self.depths.clone()
     }
 
     /// A typed edge named `name` into `to`, with the receiving stage's full-queue policy.

@@ -82,6 +82,7 @@ async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Ve
         .supervise::<Synchronizer>(
             "synchronizer",
             SynchronizerArgs {
+                warm: None,
                 stage: spawner.stage_context("synchronizer"),
                 wait_ns: u64::MAX,
                 margin_ns: 100_000_000,

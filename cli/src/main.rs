@@ -42,6 +42,10 @@ enum Command {
     Demo(commands::demo::Args),
     /// Reconstruct the sensor live from the board alone with a trained model (no mocap).
     Live(commands::record::LiveArgs),
+    /// The long-running lab capture service: sources kept warm, sessions on command.
+    Serve(commands::serve::Args),
+    /// Control a running `serve`: start, stop, annotate, list sessions, status.
+    Ctl(commands::ctl::Args),
     /// Re-run the acquisition graph from a session's raw streams into a new session.
     Replay(commands::replay::Args),
     /// Import data captured elsewhere (C3D, Motive CSV) as a session.
@@ -76,6 +80,8 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Sim(cmd) => commands::sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
+        Command::Serve(args) => commands::serve::run(args),
+        Command::Ctl(args) => commands::ctl::run(args),
         Command::Record(args) => commands::record::run(args),
         Command::Demo(args) => commands::demo::run(args),
         Command::Live(args) => commands::record::run_live(args),

@@ -104,17 +104,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let true_clocks = StreamReader::<TruthClock>::open(&truth).unwrap().read_all().unwrap();
     let board_truth = true_clocks.iter().find(|c| c.source == "board").unwrap();
     let board_us = |host_ns: u64| board_truth.offset_us + host_ns as f64 * 1e-3 * (1.0 + board_truth.drift_ppm * 1e-6);
-    let (mut matched, mut worst) = (0, 0.0f64);
-    for c in cells.iter().filter(|c| c.complete) {
-        let d = c.device_time_us.0 as f64;
-        let Some(t) = rounds.iter().min_by_key(|t| (board_us(t.host_time_ns.0) - d).abs() as u64) else { continue };
-        if (board_us(t.host_time_ns.0) - d).abs() > 20e3 {
-            continue;
-        }
-        let e = c.cells_pf.iter().zip(&t.seen_pf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        worst = worst.max(e);
-        matched += 1;
-    }
+    let (matched, worst) = common::matched_rounds(&cells, &rounds, board_us);
     eprintln!("cells: {matched} of {} rounds matched the truth, worst cell {worst:.3} pF", cells.len());
     assert!(matched * 10 >= cells.len() * 9, "{matched} of {} rounds matched", cells.len());
     assert!(worst < 1.0, "worst cell error {worst} pF");

@@ -66,6 +66,25 @@ pub fn inspect(dir: &Path) -> Result<SessionSummary, SessionError> {
         Err(SessionError::Busy { .. }) => (Manifest::read(dir)?, RecoveryReport::default(), true),
         Err(e) => return Err(e),
     };
+    summarize(dir, &manifest, recovery, busy)
+}
+
+/// Summarizes the session at `dir` as it is on disk, touching nothing: no recovery, no
+/// lock (a listing of sessions, some of them being written). `busy` means the manifest says
+/// open: being written, or interrupted and not yet recovered. Rows still in write-ahead
+/// logs are not counted.
+pub fn peek(dir: &Path) -> Result<SessionSummary, SessionError> {
+    let manifest = Manifest::read(dir)?;
+    let busy = manifest.state == crate::SessionState::Open;
+    summarize(dir, &manifest, RecoveryReport::default(), busy)
+}
+
+fn summarize(
+    dir: &Path,
+    manifest: &Manifest,
+    recovery: RecoveryReport,
+    busy: bool,
+) -> Result<SessionSummary, SessionError> {
     let mut streams = Vec::new();
     for name in stream_names(dir)? {
         streams.push(summarize_stream(dir, &name)?);

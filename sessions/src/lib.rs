@@ -34,7 +34,7 @@ mod writer;
 
 pub use error::SessionError;
 pub use flush::FlushPolicy;
-pub use inspect::{SessionSummary, StreamSummary, inspect};
+pub use inspect::{SessionSummary, StreamSummary, inspect, peek};
 pub use manifest::{Anchors, FORMAT_VERSION, MANIFEST_FILE, Manifest, SessionState, SoftwareInfo, StreamInfo};
 pub use reader::{SegmentInfo, StreamReader, list_segments};
 pub use recovery::{RecoveredWal, RecoveryReport};

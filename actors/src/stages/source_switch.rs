@@ -12,7 +12,7 @@ use kameo::message::{Context, Message};
 
 use crate::stages::board::{PortEvent, SerialBytes};
 use crate::stages::mocap::{Datagram, ServerAnnounced};
-use crate::{Edge, StageContext, restart_in_place};
+use crate::{Drain, Edge, StageContext, restart_in_place};
 
 /// The inputs of one session's graph.
 #[derive(Clone, Debug)]
@@ -169,4 +169,10 @@ impl Message<Detach> for SourceSwitch {
     async fn handle(&mut self, _: Detach, _: &mut Context<Self, ()>) {
         self.inputs = None;
     }
+}
+
+impl Message<Drain> for SourceSwitch {
+    type Reply = ();
+
+    async fn handle(&mut self, _: Drain, _: &mut Context<Self, ()>) {}
 }

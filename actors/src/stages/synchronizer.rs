@@ -14,6 +14,7 @@
 
 use std::collections::VecDeque;
 use std::ops::ControlFlow;
+use std::sync::{Arc, Mutex};
 
 use kameo::actor::{Actor, ActorRef, WeakActorRef};
 use kameo::error::{ActorStopReason, PanicError};
@@ -35,6 +36,30 @@ pub struct SyncOutputs {
     pub clocks: Edge<Rows<ClockEstimate>>,
 }
 
+/// Clock fits handed from one session's synchronizer to the next, so that a session the
+/// capture service starts on a warm connection is synchronized from its first round
+/// instead of after the first seconds of fitting. A source whose clock jumped in between
+/// (a restart, a wrap) is detected on its first sample and fitted anew.
+#[derive(Clone, Debug, Default)]
+pub struct WarmClocks(Arc<Mutex<Option<SavedClocks>>>);
+
+#[derive(Clone, Debug)]
+struct SavedClocks {
+    board: ClockEstimator,
+    mocap: ClockEstimator,
+    board_epoch: Option<u32>,
+}
+
+impl WarmClocks {
+    fn take(&self) -> Option<SavedClocks> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner()).take()
+    }
+
+    fn save(&self, saved: SavedClocks) {
+        *self.0.lock().unwrap_or_else(|p| p.into_inner()) = Some(saved);
+    }
+}
+
 /// The synchronizer's arguments.
 #[derive(Clone, Debug)]
 pub struct SynchronizerArgs {
@@ -48,6 +73,8 @@ pub struct SynchronizerArgs {
     pub margin_ns: u64,
     /// Whether there is a mocap at all (a session without one emits at once).
     pub expect_mocap: bool,
+    /// Start from the clock fits the previous session left here, and leave ours at the end.
+    pub warm: Option<WarmClocks>,
     /// Outputs.
     pub out: SyncOutputs,
 }
@@ -73,11 +100,16 @@ impl Actor for Synchronizer {
 
     async fn on_start(args: Self::Args, _: ActorRef<Self>) -> Result<Self, Self::Error> {
         args.stage.begin_epoch();
+        let saved = args.warm.as_ref().and_then(WarmClocks::take);
+        let (board, mocap, board_epoch) = match saved {
+            Some(s) => (s.board, s.mocap, s.board_epoch),
+            None => (ClockEstimator::new(1.0, 30, 3), ClockEstimator::new(1.0, 30, 3), None),
+        };
         Ok(Synchronizer {
             args,
-            board: ClockEstimator::new(1.0, 30, 3),
-            mocap: ClockEstimator::new(1.0, 30, 3),
-            board_epoch: None,
+            board,
+            mocap,
+            board_epoch,
             board_samples: VecDeque::new(),
             mocap_frames: VecDeque::new(),
             tracks: TrackBuffer::new(10_000_000_000, 30_000_000),
@@ -273,6 +305,9 @@ impl Message<Drain> for Synchronizer {
 
     async fn handle(&mut self, _: Drain, _: &mut Context<Self, ()>) {
         self.try_emit(true).await;
+        if let Some(w) = &self.args.warm {
+            w.save(SavedClocks { board: self.board.clone(), mocap: self.mocap.clone(), board_epoch: self.board_epoch });
+        }
     }
 }
 

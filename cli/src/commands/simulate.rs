@@ -121,6 +121,7 @@ fn derive(
         record_raw: false,
         labeler: None,
         reconstruction: None,
+        warm_clocks: None,
         ..GraphSpec::replay(
             &built.layout,
             built.params.board.ne555,

@@ -44,3 +44,26 @@ pub fn synced_marker_error(
     }
     (sum / n.max(1) as f64, n)
 }
+
+/// Complete cell frames against the true rounds at the same board-clock instant (not by
+/// arrival: rounds a pty buffered arrive late). `board_us` maps a true round's host time
+/// onto the board clock. Returns how many matched a true round within 20 ms, and the worst
+/// cell error among them, pF.
+pub fn matched_rounds(
+    cells: &[stretchcap_schemas::streams::CellFrame],
+    rounds: &[stretchcap_schemas::streams::TruthRound],
+    board_us: impl Fn(u64) -> f64,
+) -> (usize, f64) {
+    let (mut matched, mut worst) = (0, 0.0f64);
+    for c in cells.iter().filter(|c| c.complete) {
+        let d = c.device_time_us.0 as f64;
+        let Some(t) = rounds.iter().min_by_key(|t| (board_us(t.host_time_ns.0) - d).abs() as u64) else { continue };
+        if (board_us(t.host_time_ns.0) - d).abs() > 20e3 {
+            continue;
+        }
+        let e = c.cells_pf.iter().zip(&t.seen_pf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        worst = worst.max(e);
+        matched += 1;
+    }
+    (matched, worst)
+}

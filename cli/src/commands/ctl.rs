@@ -1,0 +1,204 @@
+//! `stretchcap ctl [--server URL] start|stop|list|status|annotate`: the command-line client
+//! of `stretchcap serve`'s control API. The token comes from `--token` or
+//! `STRETCHCAP_TOKEN`.
+
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use serde_json::Value;
+
+/// Arguments of `ctl`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The service's address.
+    #[arg(long, default_value = "http://127.0.0.1:7878", global = true)]
+    server: String,
+    /// The bearer token (default: the environment variable STRETCHCAP_TOKEN).
+    #[arg(long, env = "STRETCHCAP_TOKEN", hide_env_values = true, global = true)]
+    token: Option<String>,
+    #[command(subcommand)]
+    command: CtlCommand,
+}
+
+/// What to ask the service.
+#[derive(clap::Subcommand, Debug)]
+pub enum CtlCommand {
+    /// Start recording a session; prints its id.
+    Start {
+        /// Session name (default: the config's `[session] name`).
+        #[arg(long)]
+        name: Option<String>,
+        /// Who wears the sensor.
+        #[arg(long)]
+        subject: Option<String>,
+        /// A photo of the sensor's placement.
+        #[arg(long)]
+        photo: Option<String>,
+        /// Free notes.
+        #[arg(long)]
+        notes: Option<String>,
+    },
+    /// Stop the session being recorded (or check that it is ID); prints its rows.
+    Stop {
+        /// The session expected to be recording.
+        id: Option<String>,
+    },
+    /// Annotate a session (`current`: the one being recorded).
+    Annotate {
+        /// The session.
+        id: String,
+        /// Who wears the sensor.
+        #[arg(long)]
+        subject: Option<String>,
+        /// A photo of the sensor's placement.
+        #[arg(long)]
+        photo: Option<String>,
+        /// Free notes.
+        #[arg(long)]
+        notes: Option<String>,
+    },
+    /// The sessions: id, state and rows.
+    List {
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The service's health (stages, sources, sync offsets, disk).
+    Status {
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+struct Client {
+    agent: ureq::Agent,
+    server: String,
+    token: Option<String>,
+}
+
+impl Client {
+    fn call(&self, method: &str, path: &str, body: Option<Value>) -> anyhow::Result<Value> {
+        let url = format!("{}{path}", self.server.trim_end_matches('/'));
+        let auth = self.token.as_ref().map(|t| format!("Bearer {t}"));
+        let result = match method {
+            "GET" => {
+                let r = self.agent.get(&url);
+                match &auth {
+                    Some(a) => r.header("Authorization", a).call(),
+                    None => r.call(),
+                }
+            }
+            "PATCH" | "POST" => {
+                let r = if method == "POST" { self.agent.post(&url) } else { self.agent.patch(&url) };
+                let r = match &auth {
+                    Some(a) => r.header("Authorization", a),
+                    None => r,
+                };
+                match body {
+                    Some(b) => r.send_json(b),
+                    None => r.send_empty(),
+                }
+            }
+            other => bail!("unsupported method {other}"),
+        };
+        let mut resp = result.with_context(|| format!("{method} {url}: is `stretchcap serve` running there?"))?;
+        let status = resp.status();
+        let text = resp.body_mut().read_to_string().with_context(|| format!("{method} {url}: reading the reply"))?;
+        let value: Value = serde_json::from_str(&text).unwrap_or(Value::String(text));
+        if !status.is_success() {
+            let msg = value["error"].as_str().map_or_else(|| value.to_string(), str::to_string);
+            bail!("{method} {path}: {status}: {msg}");
+        }
+        Ok(value)
+    }
+}
+
+fn annotations(
+    subject: Option<String>,
+    photo: Option<String>,
+    notes: Option<String>,
+) -> serde_json::Map<String, Value> {
+    let mut m = serde_json::Map::new();
+    for (k, v) in [("subject", subject), ("placement_photo", photo), ("notes", notes)] {
+        if let Some(v) = v {
+            m.insert(k.into(), Value::String(v));
+        }
+    }
+    m
+}
+
+fn rows_total(session: &Value) -> u64 {
+    session["rows"].as_object().map_or(0, |r| r.values().filter_map(Value::as_u64).sum())
+}
+
+/// Runs `ctl`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config =
+        ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build();
+    let client = Client { agent: config.into(), server: args.server, token: args.token };
+    match args.command {
+        CtlCommand::Start { name, subject, photo, notes } => {
+            let mut body = annotations(subject, photo, notes);
+            if let Some(n) = name {
+                body.insert("name".into(), Value::String(n));
+            }
+            let s = client.call("POST", "/sessions", Some(Value::Object(body)))?;
+            println!("{}", s["id"].as_str().unwrap_or_default());
+        }
+        CtlCommand::Stop { id } => {
+            let path = format!("/sessions/{}/stop", id.as_deref().unwrap_or("current"));
+            let s = client.call("POST", &path, None)?;
+            println!(
+                "{}\t{}\t{} rows",
+                s["id"].as_str().unwrap_or_default(),
+                s["state"].as_str().unwrap_or_default(),
+                rows_total(&s)
+            );
+        }
+        CtlCommand::Annotate { id, subject, photo, notes } => {
+            let body = annotations(subject, photo, notes);
+            if body.is_empty() {
+                bail!("annotate: give --subject, --photo or --notes");
+            }
+            client.call("PATCH", &format!("/sessions/{id}/annotations"), Some(Value::Object(body)))?;
+        }
+        CtlCommand::List { json } => {
+            let list = client.call("GET", "/sessions", None)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&list)?);
+            } else {
+                for s in list.as_array().into_iter().flatten() {
+                    println!(
+                        "{}\t{}\t{} rows",
+                        s["id"].as_str().unwrap_or_default(),
+                        s["state"].as_str().unwrap_or_default(),
+                        rows_total(s)
+                    );
+                }
+            }
+        }
+        CtlCommand::Status { json } => {
+            let h = client.call("GET", "/health", None)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&h)?);
+            } else {
+                let age = |src: &str| {
+                    h["sources"][src]["last_data_age_s"].as_f64().map_or("never".into(), |a| format!("{a:.1} s ago"))
+                };
+                println!("status     {}", h["status"].as_str().unwrap_or_default());
+                println!("recording  {}", h["recording"].as_str().unwrap_or("-"));
+                if let Some(r) = h["refusing_sessions"].as_str() {
+                    println!("refusing   {r}");
+                }
+                println!("board      data {}", age("board"));
+                if h["sources"]["mocap"]["configured"].as_bool() == Some(true) {
+                    println!("mocap      data {}", age("mocap"));
+                }
+                let off = |src: &str| h["sync_offset_ms"][src].as_f64().map_or("-".into(), |o| format!("{o:.3} ms"));
+                println!("offsets    board {} mocap {}", off("board"), off("mocap"));
+            }
+        }
+    }
+    Ok(())
+}
