@@ -1,6 +1,11 @@
 //! A NatNet client: sends NAT_CONNECT to the server's command port until SERVERINFO comes
 //! back, then receives frames on its data socket (the server learns the socket from a
 //! keep-alive, re-sent every second) and feeds them to the mocap stage.
+//!
+//! The data socket asks for a 4 MiB receive buffer (about a second of frames at 10 times
+//! the paper's 240 Hz): with the kernel's default of 208 KiB, a stage that waits for a
+//! moment (a segment being compacted) let the kernel drop datagrams unseen. Linux grants at
+//! most `net.core.rmem_max`; the size granted is reported by [`bind_data_socket`].
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -35,6 +40,22 @@ impl NatNetSourceConfig {
     }
 }
 
+/// The receive buffer asked for on the data socket, bytes.
+pub const RECEIVE_BUFFER: usize = 4 << 20;
+
+/// Binds the client's data socket at `addr` with a [`RECEIVE_BUFFER`] receive buffer (or as
+/// much as the system grants); returns it and the size granted.
+pub fn bind_data_socket(addr: SocketAddr) -> std::io::Result<(UdpSocket, usize)> {
+    let socket =
+        socket2::Socket::new(socket2::Domain::for_address(addr), socket2::Type::DGRAM, Some(socket2::Protocol::UDP))?;
+    // Not granted in full is not an error: the size is reported.
+    let _ = socket.set_recv_buffer_size(RECEIVE_BUFFER);
+    socket.set_nonblocking(true)?;
+    socket.bind(&addr.into())?;
+    let granted = socket.recv_buffer_size().unwrap_or(0);
+    Ok((UdpSocket::from_std(socket.into())?, granted))
+}
+
 /// Runs the client until `stop` turns true.
 pub async fn run_natnet_source(
     config: NatNetSourceConfig,
@@ -43,7 +64,12 @@ pub async fn run_natnet_source(
     clock: SharedClock,
     mut stop: watch::Receiver<bool>,
 ) -> std::io::Result<()> {
-    let socket = UdpSocket::bind(config.bind).await?;
+    let (socket, granted) = bind_data_socket(config.bind)?;
+    if granted < RECEIVE_BUFFER {
+        tracing::warn!(
+            "NatNet data socket: receive buffer {granted} bytes granted of {RECEIVE_BUFFER} asked; raise net.core.rmem_max so a busy moment does not drop frames"
+        );
+    }
     let connect = natnet::encode_connect("stretchcap", [config.version.major, config.version.minor, 0, 0]);
     let keepalive_msg = natnet::encode_keepalive();
     let mut buf = vec![0u8; 65_536];
