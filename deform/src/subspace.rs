@@ -31,8 +31,12 @@ use crate::rotation::{M3, best_rotation};
 use crate::trimesh::sub;
 use crate::{DeformError, TriMesh, procrustes};
 
-/// KKT factorizations kept per model.
+/// Most KKT factorizations kept per model.
 const CACHE_CAPACITY: usize = 512;
+
+/// Bytes of KKT factorizations kept per model: a larger subspace keeps fewer of them, so a
+/// long labeling run meeting many constraint sets stays within this.
+const CACHE_BYTES: usize = 32 << 20;
 
 /// How the subspace is built.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -260,7 +264,9 @@ impl SubspaceArap {
             }
         }
         let lu = Arc::new(a.partial_piv_lu());
-        if self.cache.len() >= CACHE_CAPACITY
+        // An LU factor is a dense size × size matrix of f64.
+        let capacity = (CACHE_BYTES / (size * size * 8).max(1)).clamp(8, CACHE_CAPACITY);
+        while self.cache.len() >= capacity
             && let Some(old) = self.order.pop_front()
         {
             self.cache.remove(&old);

@@ -232,6 +232,11 @@ impl Labeler {
         self.proxy.forget_before(frame);
     }
 
+    /// Renumbers cached frames: frame `t` becomes `t - shift` (earlier ones are dropped).
+    pub(crate) fn renumber(&mut self, shift: usize) {
+        self.proxy.renumber(shift);
+    }
+
     /// The labeler's settings.
     pub fn params(&self) -> &LabelParams {
         &self.params

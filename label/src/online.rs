@@ -5,7 +5,11 @@
 //! `decide_after` frames (or has ended), from the frames seen so far, by the same rules as
 //! the batch labeler's; an ambiguous or not yet confident piece waits for more frames, up to
 //! `max_wait`, and is then judged for good. Frames older than `window` are forgotten, so
-//! memory stays bounded over a long session.
+//! memory stays bounded over a long session: the frames are renumbered from the oldest one
+//! kept once a window's worth has been forgotten, a judged piece that is still open keeps
+//! only its first and latest observation, and an ended, judged piece out of the window keeps
+//! none (its decision was returned when it was made). Frame numbers in and out of the
+//! labeler stay those of the whole session.
 
 use std::collections::BTreeMap;
 
@@ -58,6 +62,9 @@ pub struct OnlineLabeler {
     unsettled: Vec<usize>,
     /// Ended pieces whose observations are still held, oldest end first.
     ended_pieces: std::collections::VecDeque<usize>,
+    /// The session frame number of local frame 0 (frames are renumbered as they are
+    /// forgotten).
+    base: usize,
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -81,12 +88,33 @@ impl OnlineLabeler {
             forgotten: 0,
             unsettled: Vec::new(),
             ended_pieces: std::collections::VecDeque::new(),
+            base: 0,
         }
     }
 
-    /// Every piece so far.
+    /// Every piece so far; observations use local frame numbers (the session frame minus
+    /// [`OnlineLabeler::first_held_frame`]), and judged pieces out of the window hold none.
     pub fn pieces(&self) -> &[PieceLabel] {
         &self.pieces
+    }
+
+    /// What is held now: frames and piece observations (for memory checks and meters).
+    pub fn held(&self) -> (usize, usize) {
+        (self.per_frame.len(), self.pieces.iter().map(|p| p.piece.observations.len()).sum())
+    }
+
+    /// The session frame number of the oldest frame still held.
+    pub fn first_held_frame(&self) -> usize {
+        self.base
+    }
+
+    /// Piece `p`'s label with session frame numbers.
+    fn decision(&self, p: usize, at: usize) -> OnlineDecision {
+        let mut label = self.pieces[p].clone();
+        for o in &mut label.piece.observations {
+            o.0 += self.base;
+        }
+        OnlineDecision { piece: p, label, at_frame: at + self.base }
     }
 
     /// The labeler (for local frames).
@@ -102,8 +130,10 @@ impl OnlineLabeler {
         if self.settled[p] && self.pieces[p].verdict.is_labeled() { self.pieces[p].marker } else { None }
     }
 
-    /// The labeled markers of frame `t` as `(track id, marker)`, while `t` is in the window.
+    /// The labeled markers of session frame `t` as `(track id, marker)`, while `t` is in the
+    /// window.
     pub fn frame_markers(&self, t: usize) -> Vec<(i32, usize)> {
+        let Some(t) = t.checked_sub(self.base) else { return Vec::new() };
         self.frame_labels
             .get(t)
             .map(|l| l.iter().map(|&(p, m)| (self.pieces[p].piece.source_track, m)).collect())
@@ -150,7 +180,15 @@ impl OnlineLabeler {
                     self.pieces.len() - 1
                 }
             };
-            self.pieces[p].piece.observations.push((t, pos));
+            // A judged piece is never judged again: its first and latest observation do.
+            let judged = self.anchored && self.settled[p];
+            let obs = &mut self.pieces[p].piece.observations;
+            if judged && obs.len() >= 2 {
+                let n = obs.len();
+                obs[n - 1] = (t, pos);
+            } else {
+                obs.push((t, pos));
+            }
             self.per_frame[t].push((p, pos));
             if let (true, Some(m)) = (self.settled[p], self.pieces[p].marker)
                 && self.pieces[p].verdict.is_labeled()
@@ -169,6 +207,7 @@ impl OnlineLabeler {
             if t + 1 >= window && t >= self.next_anchor_try {
                 // The last `window` frames; tried again half a window later if none will do.
                 let start = t + 1 - window;
+                let judged_before = self.settled.clone();
                 let found = self.labeler.anchor(
                     start,
                     &self.per_frame,
@@ -181,18 +220,24 @@ impl OnlineLabeler {
                     Ok(_) => {}
                     Err(LabelError::NoAnchor(_)) => {
                         self.next_anchor_try = t + window / 2;
+                        self.forget(t, &mut decided);
                         return Ok(decided);
                     }
                     Err(e) => return Err(e),
                 }
                 self.anchored = true;
                 self.unsettled.retain(|&p| !self.settled[p]);
-                for p in 0..self.pieces.len() {
-                    if self.settled[p] {
-                        decided.push(OnlineDecision { piece: p, label: self.pieces[p].clone(), at_frame: t });
-                    }
+                let newly: Vec<usize> = judged_before
+                    .iter()
+                    .enumerate()
+                    .filter(|&(p, &was)| !was && self.settled[p])
+                    .map(|(p, _)| p)
+                    .collect();
+                for p in newly {
+                    decided.push(self.decision(p, t));
                 }
             }
+            self.forget(t, &mut decided);
             return Ok(decided);
         }
         let waiting = std::mem::take(&mut self.unsettled);
@@ -219,12 +264,21 @@ impl OnlineLabeler {
                 }
                 self.settled[p] = true;
                 self.label_piece(p);
-                decided.push(OnlineDecision { piece: p, label: self.pieces[p].clone(), at_frame: t });
+                decided.push(self.decision(p, t));
             } else {
                 self.unsettled.push(p);
             }
         }
-        // Forget what fell out of the window.
+        self.forget(t, &mut decided);
+        Ok(decided)
+    }
+
+    /// Forgets the frames that fell out of the window at local frame `t`, retires the ended,
+    /// judged pieces out of it, and renumbers once a window's worth has been forgotten.
+    /// Before the anchor is found, an ended piece out of the window can never be labeled: it
+    /// is judged unresolved then (added to `decided`), so that a take without an anchor
+    /// holds a window, not everything.
+    fn forget(&mut self, t: usize, decided: &mut Vec<OnlineDecision>) {
         let horizon = (t + 1).saturating_sub(self.params.window);
         while self.forgotten < horizon {
             self.per_frame[self.forgotten] = Vec::new();
@@ -232,18 +286,58 @@ impl OnlineLabeler {
             self.forgotten += 1;
         }
         self.labeler.forget_before(horizon);
-        // Ended, judged pieces out of the window keep only their first and last observation.
+        if !self.anchored {
+            let mut gave_up = false;
+            for i in 0..self.ended_pieces.len() {
+                let p = self.ended_pieces[i];
+                if self.pieces[p].piece.last() >= horizon {
+                    break;
+                }
+                if !self.settled[p] {
+                    self.settled[p] = true;
+                    self.pieces[p].verdict = Verdict::Unresolved;
+                    decided.push(self.decision(p, t));
+                    gave_up = true;
+                }
+            }
+            if gave_up {
+                self.unsettled.retain(|&p| !self.settled[p]);
+            }
+        }
         while let Some(&p) = self.ended_pieces.front() {
             if self.pieces[p].piece.last() >= horizon || !self.settled[p] {
                 break;
             }
             self.ended_pieces.pop_front();
+            self.pieces[p].piece.observations = Vec::new();
+        }
+        if self.forgotten >= self.params.window.max(1) {
+            self.renumber();
+        }
+    }
+
+    /// Drops the forgotten frames and numbers the rest from 0.
+    fn renumber(&mut self) {
+        let shift = self.forgotten;
+        self.per_frame.drain(..shift);
+        self.frame_labels.drain(..shift);
+        self.version.drain(..shift);
+        // The pieces that can still hold observations: open, waiting, or ended in the window.
+        let mut live: Vec<usize> = self.open.values().copied().collect();
+        live.extend(self.unsettled.iter().copied());
+        live.extend(self.ended_pieces.iter().copied());
+        live.sort_unstable();
+        live.dedup();
+        for p in live {
             let obs = &mut self.pieces[p].piece.observations;
-            if obs.len() > 2 {
-                let (first, last) = (obs[0], obs[obs.len() - 1]);
-                *obs = vec![first, last];
+            obs.retain(|o| o.0 >= shift);
+            for o in obs.iter_mut() {
+                o.0 -= shift;
             }
         }
-        Ok(decided)
+        self.labeler.renumber(shift);
+        self.next_anchor_try = self.next_anchor_try.saturating_sub(shift);
+        self.forgotten = 0;
+        self.base += shift;
     }
 }

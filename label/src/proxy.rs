@@ -51,6 +51,14 @@ impl Proxy {
         self.cache.retain(|&t, _| t >= frame);
     }
 
+    /// Renumbers the cached frames: frame `t` becomes `t - shift`; earlier ones are dropped.
+    pub(crate) fn renumber(&mut self, shift: usize) {
+        self.cache = std::mem::take(&mut self.cache)
+            .into_iter()
+            .filter_map(|(t, v)| t.checked_sub(shift).map(|t| (t, v)))
+            .collect();
+    }
+
     /// Constraint sets factored so far.
     pub(crate) fn factorizations(&self) -> usize {
         self.model.cached_factorizations()

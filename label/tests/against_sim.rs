@@ -218,10 +218,13 @@ fn online_labels_tracks_as_they_appear() {
             OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), OnlineParams::default());
         let (mut right, mut wrong, mut marker_obs) = (0usize, 0usize, 0usize);
         let mut delays = Vec::new();
+        let (mut most_frames, mut most_obs) = (0, 0);
         for (t, f) in frames.iter().enumerate() {
             for d in online.push(f).unwrap() {
                 delays.push(d.at_frame - d.label.piece.first());
             }
+            let (held_frames, held_obs) = online.held();
+            (most_frames, most_obs) = (most_frames.max(held_frames), most_obs.max(held_obs));
             // What the live graph sees for this frame: the labels known now.
             let now = online.frame_markers(t);
             for (k, &(track, _)) in f.markers.iter().enumerate() {
@@ -250,6 +253,14 @@ fn online_labels_tracks_as_they_appear() {
         assert!(right_pct > 97.0, "{name}: {right_pct} %");
         assert!(wrong_pct <= 0.1, "{name}: {wrong_pct} % wrong");
         assert!(median <= 240, "{name}: median decision after {median} frames");
+        // Bounded memory: at most two windows of frames, and about a window of observations
+        // per marker, held at any time of the 14,400-frame take.
+        let window = OnlineParams::default().window;
+        let markers = frames.iter().map(|f| f.markers.len()).max().unwrap_or(0);
+        eprintln!("{name} online: at most {most_frames} frames and {most_obs} observations held");
+        assert!(frames.len() > 4 * window && online.first_held_frame() > 0);
+        assert!(most_frames <= 2 * window, "{name}: {most_frames} frames held");
+        assert!(most_obs <= 2 * window * markers, "{name}: {most_obs} observations held");
     }
 }
 
@@ -288,4 +299,30 @@ fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers(
     eprintln!("biceps from pins: {right} of {seen} marker observations right, {wrong} wrong");
     assert_eq!(wrong, 0);
     assert!(right * 2 > seen, "at least half the observations labeled: {right} of {seen}");
+}
+
+#[test]
+fn online_labeling_without_an_anchor_holds_a_window_not_the_take() {
+    use stretchcap_label::online::{OnlineLabeler, OnlineParams};
+    // The biceps sensor's frame triangle fits more than one way: online, no anchor comes.
+    let (model, frames, _) = take("biceps", 2, 40.0);
+    let params = OnlineParams::default();
+    let mut online = OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), params);
+    let (mut most_frames, mut most_obs, mut unresolved) = (0, 0, 0);
+    for f in &frames {
+        for d in online.push(f).unwrap() {
+            assert_eq!(d.label.verdict, Verdict::Unresolved);
+            unresolved += 1;
+        }
+        let (held_frames, held_obs) = online.held();
+        (most_frames, most_obs) = (most_frames.max(held_frames), most_obs.max(held_obs));
+    }
+    let markers = frames.iter().map(|f| f.markers.len()).max().unwrap_or(0);
+    eprintln!(
+        "biceps online, no anchor: {unresolved} pieces given up, at most {most_frames} frames and {most_obs} observations held"
+    );
+    assert!(frames.len() > 3 * params.window);
+    assert!(most_frames <= 2 * params.window, "{most_frames} frames held");
+    assert!(most_obs <= 2 * params.window * markers, "{most_obs} observations held");
+    assert!(unresolved > 0);
 }

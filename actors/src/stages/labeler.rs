@@ -66,8 +66,11 @@ enum Mode {
     Batch(Box<Labeler>),
     Online {
         labeler: Box<OnlineLabeler>,
-        /// Every frame's number and host time, by index.
-        frames: Vec<(FrameIndex, HostTimeNs)>,
+        /// The number and host time of every frame the labeler still holds, from its
+        /// first held frame on.
+        frames: std::collections::VecDeque<(FrameIndex, HostTimeNs)>,
+        /// The session frame number of `frames[0]`.
+        first: usize,
     },
 }
 
@@ -79,7 +82,9 @@ impl Actor for LabelerStage {
         args.stage.begin_epoch();
         let labeler = Labeler::new(args.model.clone(), args.params)?;
         let mode = match args.online {
-            Some(p) => Mode::Online { labeler: Box::new(OnlineLabeler::new(labeler, p)), frames: Vec::new() },
+            Some(p) => {
+                Mode::Online { labeler: Box::new(OnlineLabeler::new(labeler, p)), frames: Default::default(), first: 0 }
+            }
             None => Mode::Batch(Box::new(labeler)),
         };
         Ok(LabelerStage { args, mode, mocap: Vec::new(), synced: Vec::new() })
@@ -104,24 +109,31 @@ impl Message<Rows<MocapFrame>> for LabelerStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: Rows<MocapFrame>, _: &mut Context<Self, ()>) {
-        let Mode::Online { labeler, frames } = &mut self.mode else {
+        let Mode::Online { labeler, frames, first } = &mut self.mode else {
             self.mocap.extend(msg.0);
             return;
         };
         let mut rows = Vec::new();
         for f in msg.0 {
-            frames.push((f.frame, f.host_time_ns));
+            frames.push_back((f.frame, f.host_time_ns));
             let frame = Frame {
                 markers: f.markers.iter().map(|m| (m.track_id, [m.x_mm, m.y_mm, m.z_mm].map(f64::from))).collect(),
             };
             match heavy(|| labeler.push(&frame)) {
                 Ok(decided) => {
-                    let at = |t: usize| frames.get(t).copied().unwrap_or((FrameIndex(t as u64), HostTimeNs(0)));
+                    let at = |t: usize| {
+                        t.checked_sub(*first)
+                            .and_then(|i| frames.get(i).copied())
+                            .unwrap_or((FrameIndex(t as u64), HostTimeNs(0)))
+                    };
                     rows.extend(
                         decided.iter().map(|d| assignment_row(d.piece, &d.label, &self.args.model.marker_vertices, at)),
                     );
                 }
                 Err(e) => self.args.stage.emit(EventKind::Error, 1, format!("online labeling: {e}")),
+            }
+            while *first < labeler.first_held_frame() && frames.pop_front().is_some() {
+                *first += 1;
             }
         }
         if !rows.is_empty() {
