@@ -2,6 +2,12 @@
 
 mod commands;
 
+/// mimalloc instead of the system allocator: with glibc's per-thread arenas, the service's
+/// resident memory grew to three times its live heap over a few minutes of 10× capture
+/// (heaptrack: 134 MB live, 450 MB resident) and did not come back between sessions.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use clap::{Parser, Subcommand};
 
 /// Dense 3D surface deformation capture from stretchable capacitive sensor arrays.
