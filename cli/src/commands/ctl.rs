@@ -132,11 +132,20 @@ fn rows_total(session: &Value) -> u64 {
     session["rows"].as_object().map_or(0, |r| r.values().filter_map(Value::as_u64).sum())
 }
 
+/// `writeln!` into the output string (writing to a `String` cannot fail).
+macro_rules! outln {
+    ($out:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($out, $($arg)*);
+    }};
+}
+
 /// Runs `ctl`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let config =
         ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build();
     let client = Client { agent: config.into(), server: args.server, token: args.token };
+    let mut out = String::new();
     match args.command {
         CtlCommand::Start { name, subject, photo, notes } => {
             let mut body = annotations(subject, photo, notes);
@@ -144,12 +153,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 body.insert("name".into(), Value::String(n));
             }
             let s = client.call("POST", "/sessions", Some(Value::Object(body)))?;
-            println!("{}", s["id"].as_str().unwrap_or_default());
+            outln!(out, "{}", s["id"].as_str().unwrap_or_default());
         }
         CtlCommand::Stop { id } => {
             let path = format!("/sessions/{}/stop", id.as_deref().unwrap_or("current"));
             let s = client.call("POST", &path, None)?;
-            println!(
+            outln!(
+                out,
                 "{}\t{}\t{} rows",
                 s["id"].as_str().unwrap_or_default(),
                 s["state"].as_str().unwrap_or_default(),
@@ -166,10 +176,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         CtlCommand::List { json } => {
             let list = client.call("GET", "/sessions", None)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&list)?);
+                outln!(out, "{}", serde_json::to_string_pretty(&list)?);
             } else {
                 for s in list.as_array().into_iter().flatten() {
-                    println!(
+                    outln!(
+                        out,
                         "{}\t{}\t{} rows",
                         s["id"].as_str().unwrap_or_default(),
                         s["state"].as_str().unwrap_or_default(),
@@ -181,24 +192,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         CtlCommand::Status { json } => {
             let h = client.call("GET", "/health", None)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&h)?);
+                outln!(out, "{}", serde_json::to_string_pretty(&h)?);
             } else {
                 let age = |src: &str| {
                     h["sources"][src]["last_data_age_s"].as_f64().map_or("never".into(), |a| format!("{a:.1} s ago"))
                 };
-                println!("status     {}", h["status"].as_str().unwrap_or_default());
-                println!("recording  {}", h["recording"].as_str().unwrap_or("-"));
+                outln!(out, "status     {}", h["status"].as_str().unwrap_or_default());
+                outln!(out, "recording  {}", h["recording"].as_str().unwrap_or("-"));
                 if let Some(r) = h["refusing_sessions"].as_str() {
-                    println!("refusing   {r}");
+                    outln!(out, "refusing   {r}");
                 }
-                println!("board      data {}", age("board"));
+                outln!(out, "board      data {}", age("board"));
                 if h["sources"]["mocap"]["configured"].as_bool() == Some(true) {
-                    println!("mocap      data {}", age("mocap"));
+                    outln!(out, "mocap      data {}", age("mocap"));
                 }
                 let off = |src: &str| h["sync_offset_ms"][src].as_f64().map_or("-".into(), |o| format!("{o:.3} ms"));
-                println!("offsets    board {} mocap {}", off("board"), off("mocap"));
+                outln!(out, "offsets    board {} mocap {}", off("board"), off("mocap"));
             }
         }
     }
-    Ok(())
+    print_quietly(&out)
+}
+
+/// Writes `out` to standard output; a reader that went away (`ctl list | head`) is not an
+/// error, as with other Unix tools.
+fn print_quietly(out: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(out.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }
