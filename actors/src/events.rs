@@ -10,11 +10,16 @@ use stretchcap_schemas::streams::{EventKind, PipelineEvent};
 use crate::messages::Rows;
 use crate::meters::Meters;
 
+/// Events held for a recorder that is not attached yet, at most.
+pub const EARLY_CAPACITY: usize = 10_000;
+
 /// Where pipeline events go: the `pipeline_events` recorder, once it is running.
 ///
 /// Sending never blocks a stage: if the recorder's mailbox is full the event is counted in
 /// [`EventSink::lost`] (and logged), never silently dropped. Events emitted before the
-/// recorder is attached are held and delivered when it is.
+/// recorder is attached are held and delivered when it is, up to [`EARLY_CAPACITY`]; past
+/// that they are counted as lost (a sink that never gets a recorder, like the capture
+/// service's own, must not grow for the life of the process).
 #[derive(Clone, Debug)]
 pub struct EventSink {
     inner: Arc<Inner>,
@@ -82,7 +87,12 @@ impl EventSink {
         if self.inner.target.get().is_some() {
             self.deliver(vec![event]);
         } else {
-            self.inner.early.lock().unwrap_or_else(|p| p.into_inner()).push(event);
+            let mut early = self.inner.early.lock().unwrap_or_else(|p| p.into_inner());
+            if early.len() < EARLY_CAPACITY {
+                early.push(event);
+            } else {
+                self.inner.lost.fetch_add(1, Ordering::Relaxed);
+            }
         }
     }
 
@@ -103,5 +113,23 @@ impl EventSink {
     /// Events that could not be delivered to the recorder.
     pub fn lost(&self) -> u64 {
         self.inner.lost.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stretchcap_schemas::ManualClock;
+
+    #[test]
+    fn events_without_a_recorder_are_held_up_to_a_bound_then_counted_lost() {
+        let sink = EventSink::new(ManualClock::default().shared());
+        for i in 0..EARLY_CAPACITY + 250 {
+            sink.emit("sources", EventKind::Backpressure, 0, 1, format!("event {i}"));
+        }
+        let held = sink.inner.early.lock().map(|e| e.len()).unwrap_or(0);
+        assert_eq!(held, EARLY_CAPACITY);
+        assert_eq!(sink.lost(), 250);
+        assert_eq!(sink.emitted(), (EARLY_CAPACITY + 250) as u64);
     }
 }
