@@ -202,6 +202,33 @@ pub async fn restart_in_place<A: Actor>(
     Ok(ControlFlow::Continue(()))
 }
 
+/// The `on_panic` and `on_stop` hooks of a stage whose state is rebuilt from its args after
+/// a panic ([`restart_in_place`]); the stage keeps its args in `self.args` and its context
+/// in `self.args.stage`. Use inside `impl Actor for ...`.
+macro_rules! restart_from_args_hooks {
+    () => {
+        async fn on_panic(
+            &mut self,
+            actor_ref: kameo::actor::WeakActorRef<Self>,
+            err: kameo::error::PanicError,
+        ) -> Result<std::ops::ControlFlow<kameo::error::ActorStopReason>, Self::Error> {
+            let args = self.args.clone();
+            let stage = self.args.stage.clone();
+            $crate::stage::restart_in_place(self, args, &stage, actor_ref, err).await
+        }
+
+        async fn on_stop(
+            &mut self,
+            _: kameo::actor::WeakActorRef<Self>,
+            reason: kameo::error::ActorStopReason,
+        ) -> Result<(), Self::Error> {
+            self.args.stage.note_stop(&reason);
+            Ok(())
+        }
+    };
+}
+pub(crate) use restart_from_args_hooks;
+
 /// Resumes a stage after a panic with the state it has, for stages whose state stays
 /// consistent when a handler panics (queues only appended to and popped from): nothing held
 /// inside the stage is lost, which a rebuild by [`restart_in_place`] would drop. Records the

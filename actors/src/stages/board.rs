@@ -2,10 +2,8 @@
 //! frames out. It decodes the wire protocol (CRC-checked, resynchronizing after garbage),
 //! counts every rejected byte run, recognises board resets as new epochs, and records gaps.
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
-use std::ops::ControlFlow;
 use stretchcap_acquire::{RoundAssembler, RoundOutput};
 use stretchcap_protocol::board::{BoardDecoder, Decoded};
 use stretchcap_schemas::HostTimeNs;
@@ -13,7 +11,7 @@ use stretchcap_schemas::streams::{BoardReading, CellFrame, EventKind, RawSerialC
 use stretchcap_sensor::Readout;
 use stretchcap_sensor::physics::Ne555;
 
-use crate::{Drain, Edge, Rows, StageContext, restart_in_place};
+use crate::{Drain, Edge, Rows, StageContext};
 
 /// Bytes read from the board's port (or replayed from `raw_serial`).
 #[derive(Clone, Debug, PartialEq)]
@@ -90,20 +88,7 @@ impl Actor for BoardStage {
         Ok(BoardStage { args, decoder: BoardDecoder::default(), rounds, seq: 0, rejected_reported: 0 })
     }
 
-    async fn on_panic(
-        &mut self,
-        actor_ref: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        let args = self.args.clone();
-        let stage = self.args.stage.clone();
-        restart_in_place(self, args, &stage, actor_ref, err).await
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    crate::stage::restart_from_args_hooks!();
 }
 
 impl BoardStage {

@@ -4,16 +4,14 @@
 //! packet layout.
 
 use std::collections::VecDeque;
-use std::ops::ControlFlow;
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 use stretchcap_protocol::natnet::{self, FrameOfData, NatNetVersion, Packet, ServerInfo};
 use stretchcap_schemas::streams::{EventKind, MocapFrame, MocapMarker, RawDatagram};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
-use crate::{Drain, Edge, Rows, StageContext, restart_in_place};
+use crate::{Drain, Edge, Rows, StageContext};
 
 /// A datagram from the mocap server (or replayed from `raw_natnet`).
 #[derive(Clone, Debug, PartialEq)]
@@ -70,20 +68,7 @@ impl Actor for MocapStage {
         Ok(MocapStage { args, recent: VecDeque::new(), seq: 0, malformed: 0, duplicates: 0 })
     }
 
-    async fn on_panic(
-        &mut self,
-        actor_ref: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        let args = self.args.clone();
-        let stage = self.args.stage.clone();
-        restart_in_place(self, args, &stage, actor_ref, err).await
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    crate::stage::restart_from_args_hooks!();
 }
 
 /// A NatNet frame as a `mocap_frames` row; positions from metres to mm.

@@ -4,15 +4,12 @@
 //! state (port open, the server's announcement) is handed to every new session's graph, so
 //! a session started on a warm connection knows the server's version at once.
 
-use std::ops::ControlFlow;
-
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 
 use crate::stages::board::{PortEvent, SerialBytes};
 use crate::stages::mocap::{Datagram, ServerAnnounced};
-use crate::{Drain, Edge, StageContext, restart_in_place};
+use crate::{Drain, Edge, StageContext};
 
 /// The inputs of one session's graph.
 #[derive(Clone, Debug)]
@@ -59,20 +56,7 @@ impl Actor for SourceSwitch {
         Ok(SourceSwitch { args, inputs: None, port_open: false, announced: None })
     }
 
-    async fn on_panic(
-        &mut self,
-        actor_ref: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        let args = self.args.clone();
-        let stage = self.args.stage.clone();
-        restart_in_place(self, args, &stage, actor_ref, err).await
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    crate::stage::restart_from_args_hooks!();
 }
 
 impl SourceSwitch {
