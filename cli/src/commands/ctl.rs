@@ -20,6 +20,20 @@ pub struct Args {
     command: CtlCommand,
 }
 
+/// What a session is annotated with.
+#[derive(clap::Args, Debug)]
+pub struct NoteArgs {
+    /// Who wears the sensor.
+    #[arg(long)]
+    subject: Option<String>,
+    /// A photo of the sensor's placement.
+    #[arg(long)]
+    photo: Option<String>,
+    /// Free notes.
+    #[arg(long)]
+    notes: Option<String>,
+}
+
 /// What to ask the service.
 #[derive(clap::Subcommand, Debug)]
 pub enum CtlCommand {
@@ -28,15 +42,8 @@ pub enum CtlCommand {
         /// Session name (default: the config's `[session] name`).
         #[arg(long)]
         name: Option<String>,
-        /// Who wears the sensor.
-        #[arg(long)]
-        subject: Option<String>,
-        /// A photo of the sensor's placement.
-        #[arg(long)]
-        photo: Option<String>,
-        /// Free notes.
-        #[arg(long)]
-        notes: Option<String>,
+        #[command(flatten)]
+        notes: NoteArgs,
     },
     /// Stop the session being recorded (or check that it is ID); prints its rows.
     Stop {
@@ -47,15 +54,8 @@ pub enum CtlCommand {
     Annotate {
         /// The session.
         id: String,
-        /// Who wears the sensor.
-        #[arg(long)]
-        subject: Option<String>,
-        /// A photo of the sensor's placement.
-        #[arg(long)]
-        photo: Option<String>,
-        /// Free notes.
-        #[arg(long)]
-        notes: Option<String>,
+        #[command(flatten)]
+        notes: NoteArgs,
     },
     /// The sessions: id, state and rows.
     List {
@@ -114,13 +114,9 @@ impl Client {
     }
 }
 
-fn annotations(
-    subject: Option<String>,
-    photo: Option<String>,
-    notes: Option<String>,
-) -> serde_json::Map<String, Value> {
+fn annotations(n: NoteArgs) -> serde_json::Map<String, Value> {
     let mut m = serde_json::Map::new();
-    for (k, v) in [("subject", subject), ("placement_photo", photo), ("notes", notes)] {
+    for (k, v) in [("subject", n.subject), ("placement_photo", n.photo), ("notes", n.notes)] {
         if let Some(v) = v {
             m.insert(k.into(), Value::String(v));
         }
@@ -147,8 +143,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let client = Client { agent: config.into(), server: args.server, token: args.token };
     let mut out = String::new();
     match args.command {
-        CtlCommand::Start { name, subject, photo, notes } => {
-            let mut body = annotations(subject, photo, notes);
+        CtlCommand::Start { name, notes } => {
+            let mut body = annotations(notes);
             if let Some(n) = name {
                 body.insert("name".into(), Value::String(n));
             }
@@ -166,8 +162,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 rows_total(&s)
             );
         }
-        CtlCommand::Annotate { id, subject, photo, notes } => {
-            let body = annotations(subject, photo, notes);
+        CtlCommand::Annotate { id, notes } => {
+            let body = annotations(notes);
             if body.is_empty() {
                 bail!("annotate: give --subject, --photo or --notes");
             }
