@@ -63,7 +63,15 @@ fn inputs() -> Vec<Input> {
     out
 }
 
+/// Runs `inputs` through a synchronizer; returns what it recorded.
 async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Vec<PipelineEvent>) {
+    let (synced, events, _) = run_watching(inputs, panic_at).await;
+    (synced, events)
+}
+
+/// Runs `inputs` through a synchronizer; returns what it recorded and the largest mocap
+/// backlog its meters showed (read every 100 inputs).
+async fn run_watching(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Vec<PipelineEvent>, f64) {
     let tmp = tempfile::tempdir().unwrap();
     let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
     let cfg = Arc::new(stretchcap_config::parse_str(text, std::path::Path::new("t.toml")).unwrap());
@@ -98,6 +106,7 @@ async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Ve
     let cells: Edge<Rows<CellFrame>> = spawner.edge("in->cells", "synchronizer", &sync);
     let mocap: Edge<Rows<MocapFrame>> = spawner.edge("in->mocap", "synchronizer", &sync);
     let fault: Edge<InjectPanic> = spawner.edge("in->fault", "synchronizer", &sync);
+    let mut most_backlog: f64 = 0.0;
     for (i, input) in inputs.iter().enumerate() {
         if Some(i) == panic_at {
             fault.send(InjectPanic).await.unwrap();
@@ -107,6 +116,10 @@ async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Ve
             Input::Cells(c) => cells.send(Rows(c.clone())).await.unwrap(),
             Input::Mocap(m) => mocap.send(Rows(vec![m.clone()])).await.unwrap(),
         }
+        if i % 100 == 0 {
+            let backlog = spawner.events().meters().get("sync.mocap_backlog").unwrap_or(0.0);
+            most_backlog = most_backlog.max(backlog);
+        }
     }
     let status = spawner.shutdown().await;
     session.close(status).unwrap();
@@ -115,6 +128,7 @@ async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Ve
     (
         StreamReader::<SyncedFrame>::open(&dir).unwrap().read_all().unwrap(),
         StreamReader::<PipelineEvent>::open(&dir).unwrap().read_all().unwrap(),
+        most_backlog,
     )
 }
 
@@ -131,4 +145,30 @@ async fn a_panicking_synchronizer_resumes_and_loses_nothing() {
             .any(|e| e.stage == "synchronizer" && e.kind == EventKind::Error && e.detail.contains("injected fault"))
     );
     assert!(events.iter().any(|e| e.stage == "synchronizer" && e.kind == EventKind::Restart && e.epoch == 1));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_the_board_unplugged_the_mocap_backlog_stays_within_its_bound() {
+    // Only mocap: the take's 8 s of frames four times over, 32 s of host time, no round.
+    let frames: Vec<MocapFrame> =
+        inputs().into_iter().filter_map(|i| if let Input::Mocap(m) = i { Some(m) } else { None }).collect();
+    let span = frames.last().unwrap().host_time_ns.0 - frames[0].host_time_ns.0 + 4_000_000;
+    let mut only_mocap = Vec::new();
+    for k in 0..4u64 {
+        for f in &frames {
+            let mut f = f.clone();
+            f.host_time_ns = HostTimeNs(f.host_time_ns.0 + k * span);
+            only_mocap.push(Input::Mocap(f));
+        }
+    }
+    let per_s = frames.len() as f64 / (span as f64 * 1e-9);
+    let (synced, _, most) = run_watching(&only_mocap, None).await;
+    assert!(synced.is_empty());
+    let bound = per_s * (stretchcap_actors::stages::synchronizer::MOCAP_BACKLOG_NS as f64 * 1e-9 + 1.0);
+    eprintln!(
+        "mocap only for {:.0} s at {per_s:.0} Hz: at most {most} frames held (bound {bound:.0})",
+        4.0 * span as f64 * 1e-9
+    );
+    assert!(most > 0.0 && most <= bound, "{most} mocap frames held without a round");
+    assert!((only_mocap.len() as f64) > 2.0 * bound);
 }

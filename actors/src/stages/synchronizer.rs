@@ -60,6 +60,9 @@ impl WarmClocks {
     }
 }
 
+/// How far behind the newest mocap frame frames are held while no round waits for them.
+pub const MOCAP_BACKLOG_NS: u64 = 10_000_000_000;
+
 /// The synchronizer's arguments.
 #[derive(Clone, Debug)]
 pub struct SynchronizerArgs {
@@ -146,6 +149,22 @@ impl Synchronizer {
     /// Feeds the clock fits and the track buffer every sample that arrived by `board_by`
     /// (board) and `mocap_by` (mocap), in arrival order.
     fn advance(&mut self, board_by: u64, mocap_by: u64) {
+        self.advance_board(board_by);
+        self.advance_mocap(mocap_by);
+    }
+
+    /// With no round waiting (the board unplugged, for hours perhaps), mocap frames would pile
+    /// up for a round to take them in: those more than [`MOCAP_BACKLOG_NS`] behind the newest
+    /// are fed to the mocap fit and the track buffer now. A round arriving that far behind
+    /// the mocap is not expected; the backlog is a gauge, `sync.mocap_backlog`.
+    fn bound_mocap_backlog(&mut self) {
+        if self.pending.is_empty() {
+            self.advance_mocap(self.mocap_watermark.saturating_sub(MOCAP_BACKLOG_NS));
+        }
+        self.args.stage.meters().set("sync.mocap_backlog", self.mocap_frames.len() as f64);
+    }
+
+    fn advance_board(&mut self, board_by: u64) {
         while let Some(&(epoch, device_us, host_ns)) = self.board_samples.front() {
             if host_ns > board_by {
                 break;
@@ -160,6 +179,9 @@ impl Synchronizer {
                 self.clock_jumped("board");
             }
         }
+    }
+
+    fn advance_mocap(&mut self, mocap_by: u64) {
         while self.mocap_frames.front().is_some_and(|f| f.host_time_ns.0 <= mocap_by) {
             let Some(f) = self.mocap_frames.pop_front() else { break };
             if self.mocap.push(f.transmit_time_s * 1e6, f.host_time_ns.0) {
@@ -285,6 +307,7 @@ impl Message<Rows<MocapFrame>> for Synchronizer {
             self.mocap_frames.push_back(f);
         }
         self.try_emit(false).await;
+        self.bound_mocap_backlog();
     }
 }
 
