@@ -376,8 +376,8 @@ def main():
     lines += ["- " + f for f in failures]
     lines += [
         "- Resident memory of `serve` (after the first %.0f min): median %.1f MB in the first sixth, %.1f MB in the last; "
-        "fitted slope %.2f MB/h; peak %.1f MB. Curve: `docs/figures/soak-rss.svg`, samples every 10 s in `%s/rss.csv`."
-        % (warmup_s / 60, first, last, slope_mb_h, peak, os.path.relpath(work, ROOT)),
+        "fitted slope %.2f MB/h; peak %.1f MB. Curve: `%s`, samples every 10 s in `%s/rss.csv`."
+        % (warmup_s / 60, first, last, slope_mb_h, peak, os.path.relpath(figure, ROOT), os.path.relpath(work, ROOT)),
         "- Recorded: %d board readings and %d mocap frames in %d sessions; every session closed (none needs recovery); "
         "`serve` exited %d on SIGTERM." % (total_board, total_mocap, len(sessions), code),
         "- Faults in `/metrics` at the end: %s." % ", ".join("`%s` %d" % (k, v) for k, v in visible.items()),
