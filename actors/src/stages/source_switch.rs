@@ -4,12 +4,15 @@
 //! state (port open, the server's announcement) is handed to every new session's graph, so
 //! a session started on a warm connection knows the server's version at once.
 
-use kameo::actor::{Actor, ActorRef};
+use std::ops::ControlFlow;
+
+use kameo::actor::{Actor, ActorRef, WeakActorRef};
+use kameo::error::{ActorStopReason, PanicError};
 use kameo::message::{Context, Message};
 
 use crate::stages::board::{PortEvent, SerialBytes};
 use crate::stages::mocap::{Datagram, ServerAnnounced};
-use crate::{Drain, Edge, StageContext};
+use crate::{Drain, Edge, StageContext, resume_after_panic};
 
 /// The inputs of one session's graph.
 #[derive(Clone, Debug)]
@@ -56,7 +59,21 @@ impl Actor for SourceSwitch {
         Ok(SourceSwitch { args, inputs: None, port_open: false, announced: None })
     }
 
-    crate::stage::restart_from_args_hooks!();
+    async fn on_panic(
+        &mut self,
+        _: WeakActorRef<Self>,
+        err: PanicError,
+    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
+        // Its state is only assigned whole (the attached session, the port's state, the
+        // last announcement): resume with it, so the open session keeps its sources, which
+        // a rebuild from the args would detach until the next session.
+        Ok(resume_after_panic(&self.args.stage, err))
+    }
+
+    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
+        self.args.stage.note_stop(&reason);
+        Ok(())
+    }
 }
 
 impl SourceSwitch {
