@@ -22,11 +22,16 @@ use crate::commands::serve::service::ServiceSetup;
 use crate::commands::serve::watch_disk;
 
 async fn service(out: &std::path::Path) -> Arc<Service> {
+    service_with(out, |_| {}).await
+}
+
+async fn service_with(out: &std::path::Path, change: impl FnOnce(&mut SessionConfig)) -> Arc<Service> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/paper-3x2.toml");
     let toml = std::fs::read_to_string(&path).unwrap();
     let layout = Layout::from_toml(&toml, "paper-3x2.toml").unwrap();
     let mut config = SessionConfig::new("api", out);
     config.serve.disk_reserve_mb = 10;
+    change(&mut config);
     let setup = ServiceSetup {
         config: Arc::new(config),
         layout: LabLayout { layout, toml },
@@ -266,4 +271,19 @@ async fn at_the_disk_reserve_the_session_is_closed_and_new_ones_refused() {
     let manifest = stretchcap_sessions::Manifest::read(&dir.path().join(&id)).unwrap();
     let why = manifest.final_status.unwrap()["stopped_because"].as_str().unwrap().to_string();
     assert!(why.contains("reserve"), "{why}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_start_that_fails_leaves_no_session_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-model");
+    let service = service_with(dir.path(), |c| c.serve.model = Some(missing.clone())).await;
+    let app = router(ApiState { service: service.clone(), token: None, mocap: false });
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR);
+    let error = json(&body)["error"].as_str().unwrap().to_string();
+    assert!(error.contains("[serve] model") && error.contains("no-such-model"), "{error}");
+    assert!(service.live().is_none());
+    let (_, body) = call(&app, "GET", "/sessions", &[], Vec::new()).await;
+    assert_eq!(json(&body), serde_json::json!([]), "a failed start left a session behind");
 }

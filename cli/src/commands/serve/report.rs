@@ -33,7 +33,7 @@ pub struct Snapshot {
 /// Reads everything the endpoints report.
 pub fn snapshot(service: &Service) -> Snapshot {
     let now = service.clock().now().0;
-    let mut counters = service.totals();
+    let (mut counters, live) = service.totals_and_live();
     let mut gauges = BTreeMap::new();
     let mut add = |m: BTreeMap<String, (f64, MeterKind)>, counters: &mut BTreeMap<String, f64>| {
         for (k, (v, kind)) in m {
@@ -48,7 +48,6 @@ pub fn snapshot(service: &Service) -> Snapshot {
     add(service.meters().typed_snapshot(), &mut counters);
     let mut stages: BTreeMap<String, StageState> =
         service.registry().snapshot().into_iter().map(|(k, s)| (k, s.state)).collect();
-    let live = service.live();
     let mut queues = Vec::new();
     if let Some(l) = &live {
         add(l.meters.typed_snapshot(), &mut counters);

@@ -200,9 +200,12 @@ impl Service {
         self.live.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 
-    /// Counters summed over the sessions already finished.
-    pub fn totals(&self) -> BTreeMap<String, f64> {
-        self.totals.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    /// Counters summed over the sessions already finished, and the session being recorded,
+    /// read together: a session's counters move into the totals as it leaves, so a reading
+    /// never counts them twice or not at all.
+    pub fn totals_and_live(&self) -> (BTreeMap<String, f64>, Option<LiveSession>) {
+        let totals = self.totals.lock().unwrap_or_else(|p| p.into_inner());
+        (totals.clone(), self.live())
     }
 
     /// Why new sessions are refused now, if they are.
@@ -239,17 +242,12 @@ impl Service {
             n += 1;
         }
         let dir = output.join(&id);
-        let anchors = Anchors { wall_origin_ns: self.clock.origin_wall().0, monotonic_start_ns: self.clock.now().0 };
-        let mut resolved = self.config.to_json();
-        resolved["layout_toml"] = serde_json::Value::String(self.layout.toml.clone());
-        let session = Session::create(&dir, resolved, anchors, self.config.flush)
-            .map_err(|e| Refusal::internal(format!("creating {}: {e}", dir.display())))?;
-        let annotations = Annotations { subject: req.subject, placement_photo: req.placement_photo, notes: req.notes };
-        write_annotations(&dir, &annotations).map_err(Refusal::internal)?;
         let mut spec: GraphSpec =
             live_graph(&self.config, &self.layout.layout, self.mocap).map_err(Refusal::internal)?;
         spec.warm_clocks = Some(self.warm_clocks.clone());
         let spawner = Spawner::new(self.config.clone(), self.clock.clone());
+        // The model and the viewer before the session: one that fails leaves no session
+        // behind to be found interrupted.
         let mut viewer = None;
         if let Some(model) = &self.config.serve.model {
             let mut loaded = load_reconstruction(model, &self.layout.layout, true)
@@ -265,6 +263,22 @@ impl Service {
             }
             spec.reconstruction = Some(loaded.reconstruction);
         }
+        let anchors = Anchors { wall_origin_ns: self.clock.origin_wall().0, monotonic_start_ns: self.clock.now().0 };
+        let mut resolved = self.config.to_json();
+        resolved["layout_toml"] = serde_json::Value::String(self.layout.toml.clone());
+        let session = match Session::create(&dir, resolved, anchors, self.config.flush) {
+            Ok(s) => s,
+            Err(e) => {
+                stop_viewer(viewer);
+                return Err(Refusal::internal(format!("creating {}: {e}", dir.display())));
+            }
+        };
+        let annotations = Annotations { subject: req.subject, placement_photo: req.placement_photo, notes: req.notes };
+        if let Err(e) = write_annotations(&dir, &annotations) {
+            stop_viewer(viewer);
+            let _ = session.close(serde_json::json!({ "stopped_because": format!("start failed: {e}") }));
+            return Err(Refusal::internal(e));
+        }
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
         let inputs = SessionInputs {
             serial: graph.serial_input(),
@@ -272,6 +286,15 @@ impl Service {
             datagrams: graph.datagram_input(),
             server: graph.server_input(),
         };
+        if let Err(e) = self.switch.ask(Attach(inputs)).await {
+            stop_viewer(viewer);
+            let mut status = graph.shutdown().await;
+            if let Some(obj) = status.as_object_mut() {
+                obj.insert("stopped_because".into(), format!("start failed: the source switch: {e}").into());
+            }
+            let _ = session.close(status);
+            return Err(Refusal::internal(format!("the source switch: {e}")));
+        }
         *self.live.lock().unwrap_or_else(|p| p.into_inner()) = Some(LiveSession {
             id: id.clone(),
             dir: dir.clone(),
@@ -279,7 +302,6 @@ impl Service {
             registry: graph.spawner().registry().clone(),
             depths: graph.spawner().queue_depths(),
         });
-        self.switch.ask(Attach(inputs)).await.map_err(Refusal::internal)?;
         self.meters().add("service.sessions_started", 1);
         tracing::info!(session = %id, "recording");
         *current = Some(Running { id: id.clone(), session, graph, viewer });
@@ -302,7 +324,8 @@ impl Service {
         }
         let Some(running) = current.take() else { return Err(Refusal::new(409, "no session is being recorded")) };
         self.switch.ask(Detach).await.map_err(Refusal::internal)?;
-        let meters = running.graph.spawner().events().meters().typed_snapshot();
+        // Read after the drain: the stages count what they flush as they stop.
+        let meters = running.graph.spawner().events().meters().clone();
         let mut status = running.graph.shutdown().await;
         if let Some(obj) = status.as_object_mut() {
             obj.insert("stopped_because".into(), why.into());
@@ -313,14 +336,15 @@ impl Service {
         running.session.close(status).map_err(|e| Refusal::internal(format!("closing {}: {e}", running.id)))?;
         drop(running.session);
         {
+            // The same lock order as `totals_and_live`: the totals, then the live session.
             let mut totals = self.totals.lock().unwrap_or_else(|p| p.into_inner());
-            for (k, (v, kind)) in meters {
+            for (k, (v, kind)) in meters.typed_snapshot() {
                 if kind == MeterKind::Counter {
                     *totals.entry(k).or_insert(0.0) += v;
                 }
             }
+            *self.live.lock().unwrap_or_else(|p| p.into_inner()) = None;
         }
-        *self.live.lock().unwrap_or_else(|p| p.into_inner()) = None;
         self.meters().add("service.sessions_stopped", 1);
         tracing::info!(session = %running.id, why, "closed");
         drop(current);
@@ -397,5 +421,12 @@ impl Service {
             tracing::error!("closing the open session: {}", e.message);
         }
         let _ = self.spawner.shutdown().await;
+    }
+}
+
+/// Stops the viewer of a session that failed to start, if it had one.
+fn stop_viewer(viewer: Option<ViewerServer>) {
+    if let Some(v) = viewer {
+        v.stop();
     }
 }
