@@ -75,7 +75,7 @@ struct Kept {
 }
 
 /// Runs the emulators until `stop`, restarting each one that exits (counted as
-/// `emulator.KIND.starts` and `emulator.KIND.exits`).
+/// `emulator.KIND.starts`, `emulator.KIND.exits` and `emulator.KIND.start_failures`).
 pub async fn keep_emulators(plan: EmulatorPlan, meters: Meters, mut stop: watch::Receiver<bool>) -> anyhow::Result<()> {
     std::fs::create_dir_all(&plan.takes).with_context(|| format!("creating {}", plan.takes.display()))?;
     let mut kept = vec![Kept { kind: "board", args: plan.board.clone(), child: None, runs: 0 }];
@@ -100,7 +100,10 @@ pub async fn keep_emulators(plan: EmulatorPlan, meters: Meters, mut stop: watch:
                         meters.add(&format!("emulator.{}.starts", k.kind), 1);
                         k.child = Some(c);
                     }
-                    Err(e) => tracing::error!(emulator = k.kind, "cannot start: {e}"),
+                    Err(e) => {
+                        meters.add(&format!("emulator.{}.start_failures", k.kind), 1);
+                        tracing::error!(emulator = k.kind, "cannot start: {e}");
+                    }
                 }
             }
         }
