@@ -1,5 +1,6 @@
-//! The labeler against the simulator's truth on elbow and wrist takes: every observation's
-//! assigned marker compared with the marker that produced it.
+//! The labeler against the simulator's truth on elbow, wrist and biceps takes, and the 3×2
+//! sheet's start from pins: every observation's assigned marker compared with the marker that
+//! produced it.
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
 
@@ -52,8 +53,10 @@ fn take_with_positions(
 }
 
 #[test]
-fn labels_elbow_and_wrist_takes_as_the_truth_does() {
-    for name in ["elbow", "wrist"] {
+fn labels_elbow_wrist_and_biceps_takes_as_the_truth_does() {
+    // The biceps sheet's rest shape is rolled at the arm's radius (its layout's topology):
+    // from the flat sheet, no proxy reached its far side and no start was found.
+    for name in ["elbow", "wrist", "biceps"] {
         let (model, frames, truth) = take(name, 11, 60.0);
         let mut labeler = Labeler::new(model, LabelParams::default()).unwrap();
         let labeling = labeler.label(&frames, &Corrections::default()).unwrap();
@@ -267,9 +270,9 @@ fn online_labels_tracks_as_they_appear() {
 #[test]
 fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers() {
     use stretchcap_label::corrections::Pin;
-    // The biceps sensor's four identical sub-sensors, seen from one side, fit the frame
-    // triangle more than one way: no automatic start.
-    let (model, frames, truth) = take("biceps", 2, 20.0);
+    // The 3×2 sensor's frame triangle is three cells of a regular grid: it fits the
+    // sheet more than one way, so no automatic start.
+    let (model, frames, truth) = take("strings", 2, 20.0);
     let mut labeler = Labeler::new(model.clone(), LabelParams::default()).unwrap();
     assert!(labeler.label(&frames, &Corrections::default()).is_err());
     // The paper's start: the three frame markers' first tracks matched by hand.
@@ -296,7 +299,7 @@ fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers(
             }
         }
     }
-    eprintln!("biceps from pins: {right} of {seen} marker observations right, {wrong} wrong");
+    eprintln!("3×2 from pins: {right} of {seen} marker observations right, {wrong} wrong");
     assert_eq!(wrong, 0);
     assert!(right * 2 > seen, "at least half the observations labeled: {right} of {seen}");
 }
@@ -304,8 +307,8 @@ fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers(
 #[test]
 fn online_labeling_without_an_anchor_holds_a_window_not_the_take() {
     use stretchcap_label::online::{OnlineLabeler, OnlineParams};
-    // The biceps sensor's frame triangle fits more than one way: online, no anchor comes.
-    let (model, frames, _) = take("biceps", 2, 40.0);
+    // The 3×2 sensor's frame triangle fits more than one way: online, no anchor comes.
+    let (model, frames, _) = take("strings", 2, 40.0);
     let params = OnlineParams::default();
     let mut online = OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), params);
     let (mut most_frames, mut most_obs, mut unresolved) = (0, 0, 0);
@@ -319,7 +322,7 @@ fn online_labeling_without_an_anchor_holds_a_window_not_the_take() {
     }
     let markers = frames.iter().map(|f| f.markers.len()).max().unwrap_or(0);
     eprintln!(
-        "biceps online, no anchor: {unresolved} pieces given up, at most {most_frames} frames and {most_obs} observations held"
+        "3×2 online, no anchor: {unresolved} pieces given up, at most {most_frames} frames and {most_obs} observations held"
     );
     assert!(frames.len() > 3 * params.window);
     assert!(most_frames <= 2 * params.window, "{most_frames} frames held");

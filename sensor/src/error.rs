@@ -62,6 +62,15 @@ pub enum LayoutError {
         /// How many separate overlaps.
         count: usize,
     },
+    /// The topology cannot be built (a wrapping radius that is not positive, or too small
+    /// for the sheet).
+    #[error("{file}: topology: {detail}")]
+    Topology {
+        /// The layout file.
+        file: String,
+        /// What is wrong.
+        detail: String,
+    },
     /// A name in the layout refers to nothing (an unknown strip, a marker cell that does not exist).
     #[error("{file}: {what}")]
     Reference {

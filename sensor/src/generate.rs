@@ -263,9 +263,9 @@ pub fn biceps_144() -> LayoutSpec {
         name: "biceps-144".into(),
         description: "A biceps sensor: 300 x 250 mm, four identical 6 x 6 warped-grid sub-sensors (groups) read in \
                       parallel, 144 circular cells (r = 4.5 mm), connectors on the top and bottom edges, 30 marker \
-                      cells; worn flat-wrapped over the upper arm."
+                      cells; worn wrapped around the upper arm (r = 55 mm), which is its rest shape."
             .into(),
-        topology: TopologySpec::Flat,
+        topology: TopologySpec::Wrapped { radius_mm: 55.0 },
         outline: OutlineSpec { points: rect(0.0, 0.0, 300.0, 250.0) },
         top,
         bottom,

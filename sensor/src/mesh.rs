@@ -200,6 +200,10 @@ pub fn build_mesh(layout: &Layout, params: MeshParams) -> Result<SensorMesh, Mes
 pub fn rest_position(topology: Topology, p: [f64; 2]) -> [f64; 3] {
     match topology {
         Topology::Flat => [p[0], p[1], 0.0],
+        Topology::Wrapped { x_mid, radius } => {
+            let theta = (p[0] - x_mid) / radius;
+            [radius * theta.cos(), radius * theta.sin(), p[1]]
+        }
         Topology::Cylinder { x_min, x_max } => {
             let circumference = x_max - x_min;
             let r = circumference / std::f64::consts::TAU;

@@ -106,3 +106,37 @@ fn eq7_on_the_mesh_gives_the_square_law_for_uniform_stretch_and_localizes_a_bump
         }
     }
 }
+
+#[test]
+fn a_wrapped_sheet_rests_rolled_at_its_radius_with_its_edges_open() {
+    let (layout, m) = mesh(2);
+    assert!(matches!(layout.topology, stretchcap_sensor::Topology::Wrapped { radius, .. } if radius == 55.0));
+    assert_eq!(layout.topology.circumference(), None);
+    // Every vertex on the cylinder of radius 55 mm, its arc length from the sheet's middle
+    // the flat x distance (rolled, not stretched), y along the axis.
+    for (p, f) in m.rest.iter().zip(&m.flat) {
+        assert!((p[0].hypot(p[1]) - 55.0).abs() < 1e-9);
+        assert!((55.0 * p[1].atan2(p[0]) - (f[0] - 150.0)).abs() < 1e-9 && p[2] == f[1]);
+    }
+    // Open: the left and right edges are boundary, no seam merged them.
+    let on_edge =
+        |x: f64| m.boundary_edges().iter().any(|e| e.iter().all(|&v| (m.flat[v as usize][0] - x).abs() < 1e-9));
+    assert!(on_edge(0.0) && on_edge(300.0));
+    // Rolling is nearly isometric: each cell's rest area within the chord error of its flat area.
+    let (flat, rest) = (m.flat_areas(), m.areas_3d(&m.rest));
+    for tris in &m.cell_triangles {
+        let (a, b): (f64, f64) =
+            tris.iter().map(|&t| (flat[t as usize], rest[t as usize])).fold((0.0, 0.0), |s, x| (s.0 + x.0, s.1 + x.1));
+        assert!(b < a && b > 0.998 * a, "{b} vs {a}");
+    }
+}
+
+#[test]
+fn a_wrapping_radius_too_small_or_not_positive_is_refused() {
+    for (radius, says) in [(40.0, "overlaps itself"), (0.0, "positive"), (f64::NAN, "positive")] {
+        let (_, mut spec) = generate::shipped().remove(2);
+        spec.topology = stretchcap_sensor::TopologySpec::Wrapped { radius_mm: radius };
+        let e = Layout::from_spec(spec, "b.toml").unwrap_err().to_string();
+        assert!(e.starts_with("b.toml: topology: radius_mm") && e.contains(says), "{e}");
+    }
+}

@@ -34,13 +34,21 @@ pub enum Topology {
         /// The outline's maximum x.
         x_max: f64,
     },
+    /// A flat sheet whose rest shape is rolled onto a cylinder of `radius` (mm), the
+    /// outline's middle x (`x_mid`) at angle 0; its edges are not joined.
+    Wrapped {
+        /// The outline's middle x.
+        x_mid: f64,
+        /// The radius, mm.
+        radius: f64,
+    },
 }
 
 impl Topology {
     /// The circumference of the tube, if a cylinder.
     pub fn circumference(&self) -> Option<f64> {
         match *self {
-            Topology::Flat => None,
+            Topology::Flat | Topology::Wrapped { .. } => None,
             Topology::Cylinder { x_min, x_max } => Some(x_max - x_min),
         }
     }
@@ -165,12 +173,28 @@ impl Layout {
             });
         }
         let xs = outline.iter().map(|p| p[0]);
+        let (x_min, x_max) = (xs.clone().fold(f64::INFINITY, f64::min), xs.fold(f64::NEG_INFINITY, f64::max));
         let topology = match spec.topology {
             TopologySpec::Flat => Topology::Flat,
-            TopologySpec::Cylinder => Topology::Cylinder {
-                x_min: xs.clone().fold(f64::INFINITY, f64::min),
-                x_max: xs.fold(f64::NEG_INFINITY, f64::max),
-            },
+            TopologySpec::Cylinder => Topology::Cylinder { x_min, x_max },
+            TopologySpec::Wrapped { radius_mm } => {
+                if !(radius_mm.is_finite() && radius_mm > 0.0) {
+                    return Err(LayoutError::Topology {
+                        file: file.to_string(),
+                        detail: format!("radius_mm must be a positive number of mm, got {radius_mm}"),
+                    });
+                }
+                if x_max - x_min > std::f64::consts::TAU * radius_mm {
+                    return Err(LayoutError::Topology {
+                        file: file.to_string(),
+                        detail: format!(
+                            "radius_mm: the {:.1} mm wide sheet wrapped at {radius_mm} mm overlaps itself (use kind = \"cylinder\" for a closed tube)",
+                            x_max - x_min
+                        ),
+                    });
+                }
+                Topology::Wrapped { x_mid: 0.5 * (x_min + x_max), radius: radius_mm }
+            }
         };
         Ok(Layout {
             name: spec.name.clone(),

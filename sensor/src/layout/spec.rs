@@ -6,7 +6,8 @@
 //! ```toml
 //! name = "paper-3x2"
 //! [topology]
-//! kind = "flat"            # or "cylinder": the outline's left and right edges are glued
+//! kind = "flat"            # or "cylinder": the outline's left and right edges are glued;
+//!                           # or "wrapped" with radius_mm = 55.0: worn rolled, edges open
 //! [outline]
 //! points = [[0, 0], [90, 0], [90, 60], [0, 60], [0, 0]]   # a closed ring
 //! [[top]]
@@ -56,6 +57,13 @@ pub enum TopologySpec {
     /// Glued into a tube: the outline's edges at minimum and maximum x meet (circumference =
     /// the outline's width).
     Cylinder,
+    /// A flat sheet worn wrapped around a limb of radius `radius_mm`, its edges not joined:
+    /// its rest shape is the sheet rolled onto that cylinder, x around it, y along it (the
+    /// paper's "canonical shape corresponding to the chosen topology" for a sheet worn so).
+    Wrapped {
+        /// The radius it is worn at, mm.
+        radius_mm: f64,
+    },
 }
 
 /// The outline ring.

@@ -163,8 +163,8 @@ impl Scenario {
         if needs_limb != on_limb {
             let is = match layout.topology {
                 Topology::Cylinder { .. } => "a cylinder",
-                Topology::Flat if on_limb => "wrapped around a limb",
-                Topology::Flat => "a flat sheet on a table (set limb.radius_mm to wrap it)",
+                Topology::Flat | Topology::Wrapped { .. } if on_limb => "wrapped around a limb",
+                Topology::Flat | Topology::Wrapped { .. } => "a flat sheet on a table (set limb.radius_mm to wrap it)",
             };
             return Err(ScenarioError::Topology {
                 scenario: name,

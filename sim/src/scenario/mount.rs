@@ -83,11 +83,13 @@ impl Mount {
         let y_mid = 0.5 * (lo[1] + hi[1]);
         let radius = match (layout.topology, limb.radius_mm) {
             (Topology::Cylinder { x_min, x_max }, _) => Some((x_max - x_min) / TAU),
-            (Topology::Flat, Some(r)) if r.is_nan() || r <= 0.0 || !r.is_finite() => return Err(MountError::Radius(r)),
-            (Topology::Flat, Some(r)) if hi[0] - lo[0] > TAU * r => {
+            (Topology::Flat | Topology::Wrapped { .. }, Some(r)) if r.is_nan() || r <= 0.0 || !r.is_finite() => {
+                return Err(MountError::Radius(r));
+            }
+            (Topology::Flat | Topology::Wrapped { .. }, Some(r)) if hi[0] - lo[0] > TAU * r => {
                 return Err(MountError::Overlap { width: hi[0] - lo[0], radius: r });
             }
-            (Topology::Flat, r) => r,
+            (Topology::Flat | Topology::Wrapped { .. }, r) => r,
         };
         Ok(Mount {
             topology: layout.topology,
