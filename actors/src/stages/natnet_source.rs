@@ -74,8 +74,13 @@ pub async fn run_natnet_source(
     let keepalive_msg = natnet::encode_keepalive();
     let mut buf = vec![0u8; 65_536];
     let mut server_data: Option<SocketAddr> = None;
+    // Delay, not tokio's default burst: the retry timer is idle while connected, and after
+    // minutes of that a burst would send one NAT_CONNECT per missed tick at once (each
+    // answered, each announced again: 338 in one soak session).
     let mut retry = tokio::time::interval(Duration::from_millis(500));
+    retry.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut keepalive = tokio::time::interval(Duration::from_secs(1));
+    keepalive.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut last_data_ns = clock.now().0;
     let silence_ns = u64::try_from(config.silence.as_nanos()).unwrap_or(u64::MAX);
     loop {
@@ -102,9 +107,12 @@ pub async fn run_natnet_source(
                 if from == config.server_command {
                     if let Ok(Packet::ServerInfo(info)) = natnet::decode_packet(&buf[..n], config.version) {
                         let data = SocketAddr::new(from.ip(), info.data_port);
-                        server_data = Some(data);
+                        let fresh = server_data.replace(data).is_none();
                         let _ = socket.send_to(&keepalive_msg, data).await;
-                        let _ = announced.send(ServerAnnounced(info)).await;
+                        // A late answer to an earlier NAT_CONNECT is no new connection.
+                        if fresh {
+                            let _ = announced.send(ServerAnnounced(info)).await;
+                        }
                     }
                     continue;
                 }
