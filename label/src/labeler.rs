@@ -582,8 +582,15 @@ impl Labeler {
             (0..k).map(|j| usable[if k == 1 { usable.len() / 2 } else { j * (usable.len() - 1) / (k - 1) }]).collect();
         let mut sum = vec![0.0; n_markers];
         let mut wins = vec![0usize; n_markers];
+        let mut used = 0usize;
         for &(t, o) in &picks {
             let labeled = Self::labeled_at(t, per_frame, frame_labels);
+            // Online, a frame can name labels whose observations are no longer held (a judged
+            // piece keeps only its first and latest): too few left to fit a proxy to.
+            if labeled.len() < self.params.min_constraints {
+                continue;
+            }
+            used += 1;
             let predicted = self.proxy.predict(t, version[t], &labeled)?;
             let mut nearest: Option<(usize, f64)> = None;
             for (m, q) in predicted.iter().enumerate() {
@@ -597,13 +604,16 @@ impl Labeler {
                 wins[m] += 1;
             }
         }
+        if used == 0 {
+            return Ok(false);
+        }
         let bridges = self.bridges(i, &held, per_frame, labels, frame_labels)?;
         let mut ranked: Vec<(usize, f64)> =
-            (0..n_markers).filter(|&m| !held[m]).map(|m| (m, sum[m] / picks.len() as f64)).collect();
+            (0..n_markers).filter(|&m| !held[m]).map(|m| (m, sum[m] / used as f64)).collect();
         ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
         let observed = obs.len();
         let l = &mut labels[i];
-        l.frames_used = picks.len();
+        l.frames_used = used;
         let bridged = match (bridges.first(), bridges.get(1)) {
             (Some(&(m, e)), second) if e < self.params.bridge_mm && second.is_none_or(|&(_, e2)| e2 > 2.0 * e) => {
                 Some(m)
@@ -613,7 +623,7 @@ impl Labeler {
         if let Some(m) = bridged {
             l.verdict = Verdict::Assigned;
             l.marker = Some(m);
-            l.mean_distance_mm = sum[m] / picks.len() as f64;
+            l.mean_distance_mm = sum[m] / used as f64;
             return Ok(true);
         }
         // A winner whose own bridge disagrees is not trusted.
@@ -625,7 +635,7 @@ impl Labeler {
             }
             (Some(&(m, d)), second)
                 if second.is_some_and(|&(_, d2)| d2 < self.params.ambiguity_ratio * d)
-                    || (wins[m] as f64) < self.params.agreement * picks.len() as f64
+                    || (wins[m] as f64) < self.params.agreement * used as f64
                     || contradicted(m) =>
             {
                 l.verdict = Verdict::Ambiguous;
