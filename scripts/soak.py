@@ -329,8 +329,13 @@ def main():
         failures.append("only %d port losses in /metrics for %d unplugs" % (visible["source.board.lost"], unplugs))
     if visible["source.board.opened"] < unplugs + 1:
         failures.append("only %d port openings in /metrics for %d unplugs" % (visible["source.board.opened"], unplugs))
-    if visible["source.mocap.announced"] < restarts + 1:
-        failures.append("only %d server announcements in /metrics for %d mocap restarts" % (visible["source.mocap.announced"], restarts))
+    # A restarted server's clock starts over: each restart is a clock jump. It need not be a
+    # new announcement: a server back within the client's 2 s silence learns the client
+    # from its keep-alives, and the client never has to connect again.
+    if visible["clock.mocap.jumps"] < restarts:
+        failures.append("only %d mocap clock jumps in /metrics for %d mocap restarts" % (visible["clock.mocap.jumps"], restarts))
+    if restarts and visible["source.mocap.announced"] < 1:
+        failures.append("the mocap server was never announced")
     if a.corrupt > 0 and visible["board.drop"] == 0:
         failures.append("no rejected byte runs in /metrics although bytes were corrupted")
     if code != 0:
