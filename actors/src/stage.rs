@@ -229,6 +229,31 @@ macro_rules! restart_from_args_hooks {
 }
 pub(crate) use restart_from_args_hooks;
 
+/// The `on_panic` and `on_stop` hooks of a stage that resumes with the state it has after a
+/// panic ([`resume_after_panic`]); the stage keeps its context in `self.args.stage`. Use
+/// inside `impl Actor for ...`, saying above it why its state stays consistent.
+macro_rules! resume_with_state_hooks {
+    () => {
+        async fn on_panic(
+            &mut self,
+            _: kameo::actor::WeakActorRef<Self>,
+            err: kameo::error::PanicError,
+        ) -> Result<std::ops::ControlFlow<kameo::error::ActorStopReason>, Self::Error> {
+            Ok($crate::stage::resume_after_panic(&self.args.stage, err))
+        }
+
+        async fn on_stop(
+            &mut self,
+            _: kameo::actor::WeakActorRef<Self>,
+            reason: kameo::error::ActorStopReason,
+        ) -> Result<(), Self::Error> {
+            self.args.stage.note_stop(&reason);
+            Ok(())
+        }
+    };
+}
+pub(crate) use resume_with_state_hooks;
+
 /// Resumes a stage after a panic with the state it has, for stages whose state stays
 /// consistent when a handler panics (queues only appended to and popped from): nothing held
 /// inside the stage is lost, which a rebuild by [`restart_in_place`] would drop. Records the

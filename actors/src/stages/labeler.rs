@@ -7,11 +7,9 @@
 //!   decided is recorded as it is decided, and every synchronized round is labeled with the
 //!   labels known when it arrives.
 
-use std::ops::ControlFlow;
 use std::sync::{Arc, Mutex};
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 use stretchcap_label::online::{OnlineLabeler, OnlineParams};
 use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel};
@@ -20,7 +18,7 @@ use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
 use crate::stage::heavy;
 use crate::stages::label_take::{LabelSummary, assignment_row, label_take, labeled_row};
-use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
+use crate::{Drain, Edge, Rows, StageContext};
 
 /// Where the labeler sends what it makes.
 #[derive(Clone, Debug)]
@@ -90,19 +88,8 @@ impl Actor for LabelerStage {
         Ok(LabelerStage { args, mode, mocap: Vec::new(), synced: Vec::new() })
     }
 
-    async fn on_panic(
-        &mut self,
-        _: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        // Its buffers are only appended to: resume with them.
-        Ok(resume_after_panic(&self.args.stage, err))
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    // Its buffers are only appended to: resume with them.
+    crate::stage::resume_with_state_hooks!();
 }
 
 impl Message<Rows<MocapFrame>> for LabelerStage {

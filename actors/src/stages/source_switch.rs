@@ -4,15 +4,12 @@
 //! state (port open, the server's announcement) is handed to every new session's graph, so
 //! a session started on a warm connection knows the server's version at once.
 
-use std::ops::ControlFlow;
-
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 
 use crate::stages::board::{PortEvent, SerialBytes};
 use crate::stages::mocap::{Datagram, ServerAnnounced};
-use crate::{Drain, Edge, StageContext, resume_after_panic};
+use crate::{Drain, Edge, StageContext};
 
 /// The inputs of one session's graph.
 #[derive(Clone, Debug)]
@@ -59,21 +56,10 @@ impl Actor for SourceSwitch {
         Ok(SourceSwitch { args, inputs: None, port_open: false, announced: None })
     }
 
-    async fn on_panic(
-        &mut self,
-        _: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        // Its state is only assigned whole (the attached session, the port's state, the
-        // last announcement): resume with it, so the open session keeps its sources, which
-        // a rebuild from the args would detach until the next session.
-        Ok(resume_after_panic(&self.args.stage, err))
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    // Its state is only assigned whole (the attached session, the port's state, the
+    // last announcement): resume with it, so the open session keeps its sources, which
+    // a rebuild from the args would detach until the next session.
+    crate::stage::resume_with_state_hooks!();
 }
 
 impl SourceSwitch {

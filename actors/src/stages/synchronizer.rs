@@ -13,11 +13,9 @@
 //! samples and frames that arrived by `a + margin`. Fits are recorded as `clock_estimates`.
 
 use std::collections::VecDeque;
-use std::ops::ControlFlow;
 use std::sync::{Arc, Mutex};
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 use stretchcap_acquire::{ClockEstimator, TrackBuffer};
 use stretchcap_schemas::HostTimeNs;
@@ -25,7 +23,7 @@ use stretchcap_schemas::streams::{
     BoardReading, CellFrame, ClockEstimate, EventKind, MocapFrame, SyncQuality, SyncedFrame, SyncedMarker,
 };
 
-use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
+use crate::{Drain, Edge, Rows, StageContext};
 
 /// Where the synchronizer sends what it makes.
 #[derive(Clone, Debug)]
@@ -123,20 +121,9 @@ impl Actor for Synchronizer {
         })
     }
 
-    async fn on_panic(
-        &mut self,
-        _: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        // Its queues are only appended to and popped from, so they are consistent after a
-        // panic: resume with them rather than rebuild, and no pending round is lost.
-        Ok(resume_after_panic(&self.args.stage, err))
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    // Its queues are only appended to and popped from, so they are consistent after a
+    // panic: resume with them rather than rebuild, and no pending round is lost.
+    crate::stage::resume_with_state_hooks!();
 }
 
 impl Synchronizer {

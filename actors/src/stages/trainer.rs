@@ -2,12 +2,10 @@
 //! every epoch (or SVR candidate) as a `training_epochs` row and to an optional watcher (the
 //! CLI's progress bar), and checkpoints the MLP so that a crashed run resumes.
 
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 use sha2::{Digest, Sha256};
 use stretchcap_learn::{
@@ -18,7 +16,7 @@ use stretchcap_schemas::streams::{EventKind, TrainingEpoch};
 use stretchcap_schemas::{Clock, SharedClock};
 
 use crate::model_files::{CheckpointState, ModelFileError, read_checkpoint, remove_checkpoint, write_checkpoint};
-use crate::{Drain, Edge, Rows, StageContext, resume_after_panic};
+use crate::{Drain, Edge, Rows, StageContext};
 
 /// Where and how often the MLP is checkpointed.
 #[derive(Clone, Debug)]
@@ -249,18 +247,8 @@ impl Actor for TrainerStage {
         Ok(TrainerStage { args })
     }
 
-    async fn on_panic(
-        &mut self,
-        _: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        Ok(resume_after_panic(&self.args.stage, err))
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    // It holds only its args: resuming and rebuilding are the same.
+    crate::stage::resume_with_state_hooks!();
 }
 
 impl Message<Train> for TrainerStage {

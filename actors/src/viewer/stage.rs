@@ -3,17 +3,15 @@
 //! that falls behind misses frames (counted as `viewer.dropped`), never the recording.
 
 use std::collections::BTreeMap;
-use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef};
 use kameo::message::{Context, Message};
 use stretchcap_schemas::streams::{CellFrame, LabeledFrame, ModelPrediction, ReconstructedMesh, ReconstructionLatency};
 use tokio::sync::broadcast;
 
 use crate::viewer::frame::{FrameHeader, encode_frame};
-use crate::{Drain, Rows, StageContext, resume_after_panic};
+use crate::{Drain, Rows, StageContext};
 
 /// Rounds kept while their parts arrive.
 const PENDING: usize = 64;
@@ -55,18 +53,8 @@ impl Actor for ViewerStage {
         })
     }
 
-    async fn on_panic(
-        &mut self,
-        _: WeakActorRef<Self>,
-        err: PanicError,
-    ) -> Result<ControlFlow<ActorStopReason>, Self::Error> {
-        Ok(resume_after_panic(&self.args.stage, err))
-    }
-
-    async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
-        self.args.stage.note_stop(&reason);
-        Ok(())
-    }
+    // Its pending parts are bounded maps only inserted into and popped from: resume with them.
+    crate::stage::resume_with_state_hooks!();
 }
 
 fn keep_last<V>(map: &mut BTreeMap<Key, V>) {
