@@ -202,11 +202,13 @@ pub async fn restart_in_place<A: Actor>(
     Ok(ControlFlow::Continue(()))
 }
 
-/// The `on_panic` and `on_stop` hooks of a stage whose state is rebuilt from its args after
-/// a panic ([`restart_in_place`]); the stage keeps its args in `self.args` and its context
-/// in `self.args.stage`. Use inside `impl Actor for ...`.
-macro_rules! restart_from_args_hooks {
-    () => {
+/// The `on_panic` and `on_stop` hooks of a stage, used inside `impl Actor for ...`; the
+/// stage keeps its context in `self.args.stage`. `stage_hooks!(rebuild)`: after a panic its
+/// state is rebuilt from a clone of `self.args` ([`restart_in_place`]).
+/// `stage_hooks!(resume)`: it resumes with the state it has ([`resume_after_panic`]); say
+/// above the call why that state stays consistent.
+macro_rules! stage_hooks {
+    (rebuild) => {
         async fn on_panic(
             &mut self,
             actor_ref: kameo::actor::WeakActorRef<Self>,
@@ -217,23 +219,9 @@ macro_rules! restart_from_args_hooks {
             $crate::stage::restart_in_place(self, args, &stage, actor_ref, err).await
         }
 
-        async fn on_stop(
-            &mut self,
-            _: kameo::actor::WeakActorRef<Self>,
-            reason: kameo::error::ActorStopReason,
-        ) -> Result<(), Self::Error> {
-            self.args.stage.note_stop(&reason);
-            Ok(())
-        }
+        $crate::stage::stage_hooks!(@stop);
     };
-}
-pub(crate) use restart_from_args_hooks;
-
-/// The `on_panic` and `on_stop` hooks of a stage that resumes with the state it has after a
-/// panic ([`resume_after_panic`]); the stage keeps its context in `self.args.stage`. Use
-/// inside `impl Actor for ...`, saying above it why its state stays consistent.
-macro_rules! resume_with_state_hooks {
-    () => {
+    (resume) => {
         async fn on_panic(
             &mut self,
             _: kameo::actor::WeakActorRef<Self>,
@@ -242,6 +230,9 @@ macro_rules! resume_with_state_hooks {
             Ok($crate::stage::resume_after_panic(&self.args.stage, err))
         }
 
+        $crate::stage::stage_hooks!(@stop);
+    };
+    (@stop) => {
         async fn on_stop(
             &mut self,
             _: kameo::actor::WeakActorRef<Self>,
@@ -252,7 +243,7 @@ macro_rules! resume_with_state_hooks {
         }
     };
 }
-pub(crate) use resume_with_state_hooks;
+pub(crate) use stage_hooks;
 
 /// Resumes a stage after a panic with the state it has, for stages whose state stays
 /// consistent when a handler panics (queues only appended to and popped from): nothing held

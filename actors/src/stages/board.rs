@@ -88,7 +88,7 @@ impl Actor for BoardStage {
         Ok(BoardStage { args, decoder: BoardDecoder::default(), rounds, seq: 0, rejected_reported: 0 })
     }
 
-    crate::stage::restart_from_args_hooks!();
+    crate::stage::stage_hooks!(rebuild);
 }
 
 impl BoardStage {

@@ -89,7 +89,7 @@ impl Actor for LabelerStage {
     }
 
     // Its buffers are only appended to: resume with them.
-    crate::stage::resume_with_state_hooks!();
+    crate::stage::stage_hooks!(resume);
 }
 
 impl Message<Rows<MocapFrame>> for LabelerStage {

@@ -68,7 +68,7 @@ impl Actor for MocapStage {
         Ok(MocapStage { args, recent: VecDeque::new(), seq: 0, malformed: 0, duplicates: 0 })
     }
 
-    crate::stage::restart_from_args_hooks!();
+    crate::stage::stage_hooks!(rebuild);
 }
 
 /// A NatNet frame as a `mocap_frames` row; positions from metres to mm.

@@ -59,7 +59,7 @@ impl Actor for SourceSwitch {
     // Its state is only assigned whole (the attached session, the port's state, the
     // last announcement): resume with it, so the open session keeps its sources, which
     // a rebuild from the args would detach until the next session.
-    crate::stage::resume_with_state_hooks!();
+    crate::stage::stage_hooks!(resume);
 }
 
 impl SourceSwitch {

@@ -123,7 +123,7 @@ impl Actor for Synchronizer {
 
     // Its queues are only appended to and popped from, so they are consistent after a
     // panic: resume with them rather than rebuild, and no pending round is lost.
-    crate::stage::resume_with_state_hooks!();
+    crate::stage::stage_hooks!(resume);
 }
 
 impl Synchronizer {

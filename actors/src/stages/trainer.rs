@@ -248,7 +248,7 @@ impl Actor for TrainerStage {
     }
 
     // It holds only its args: resuming and rebuilding are the same.
-    crate::stage::resume_with_state_hooks!();
+    crate::stage::stage_hooks!(resume);
 }
 
 impl Message<Train> for TrainerStage {

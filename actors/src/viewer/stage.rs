@@ -54,7 +54,7 @@ impl Actor for ViewerStage {
     }
 
     // Its pending parts are bounded maps only inserted into and popped from: resume with them.
-    crate::stage::resume_with_state_hooks!();
+    crate::stage::stage_hooks!(resume);
 }
 
 fn keep_last<V>(map: &mut BTreeMap<Key, V>) {
