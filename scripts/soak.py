@@ -72,12 +72,17 @@ def meter(m, name):
     return m.get('stretchcap_events_total{meter="%s"}' % name, 0.0)
 
 
-def rss_kb(pid):
+def memory(pid):
+    """Resident memory of `pid` in kB, whole and split into heap-like (anonymous) and
+    file-backed pages, and its thread count, from /proc/PID/status."""
+    keys = {"VmRSS:": "rss_kb", "RssAnon:": "anon_kb", "RssFile:": "file_kb", "Threads:": "threads"}
+    out = dict.fromkeys(keys.values(), 0)
     with open("/proc/%d/status" % pid) as f:
         for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    return 0
+            key = line.split(":")[0] + ":"
+            if key in keys:
+                out[keys[key]] = int(line.split()[1])
+    return out
 
 
 class Emulator:
@@ -253,7 +258,7 @@ def main():
             samples.append(
                 {
                     "t_s": round(now - t0, 1),
-                    "rss_kb": rss_kb(serve.pid),
+                    **memory(serve.pid),
                     "board_hz": m.get('stretchcap_rate_hz{source="board"}', 0),
                     "mocap_hz": m.get('stretchcap_rate_hz{source="mocap"}', 0),
                     "board_rounds": meter(m, "board.rounds"),
@@ -383,6 +388,10 @@ def main():
         "- Resident memory of `serve` (after the first %.0f min): median %.1f MB in the first sixth, %.1f MB in the last; "
         "fitted slope %.2f MB/h; peak %.1f MB. Curve: `%s`, samples every 10 s in `%s/rss.csv`."
         % (warmup_s / 60, first, last, slope_mb_h, peak, os.path.relpath(figure, ROOT), os.path.relpath(work, ROOT)),
+        "- Of that, anonymous pages (heap, stacks; the rest is the mapped binary and libraries): median %.1f MB in "
+        "the first sixth, %.1f MB in the last; %d to %d threads."
+        % (median([s["anon_kb"] for s in warm[:sixth]]) / 1024, median([s["anon_kb"] for s in warm[-sixth:]]) / 1024,
+           min(s["threads"] for s in samples), max(s["threads"] for s in samples)),
         "- Recorded: %d board readings and %d mocap frames in %d sessions; every session closed (none needs recovery); "
         "`serve` exited %d on SIGTERM." % (total_board, total_mocap, len(sessions), code),
         "- Faults in `/metrics` at the end: %s." % ", ".join("`%s` %d" % (k, v) for k, v in visible.items()),

@@ -38,5 +38,6 @@ pub use inspect::{SessionSummary, StreamSummary, inspect, peek};
 pub use manifest::{Anchors, FORMAT_VERSION, MANIFEST_FILE, Manifest, SessionState, SoftwareInfo, StreamInfo};
 pub use reader::{SegmentInfo, StreamReader, list_segments};
 pub use recovery::{RecoveredWal, RecoveryReport};
+pub use segment::ROW_GROUP_ROWS;
 pub use session::{REPLACED_DIR, Session, SetAside, stream_names};
 pub use writer::{FlushReport, StreamStats, StreamWriter};

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::SessionError;
 use crate::paths::{FileKind, QUARANTINE_DIR, list_stream_files, segment_path};
 use crate::segment::{open_footer, write_segment};
-use crate::wal::read_wal;
+use crate::wal::WalBatches;
 
 /// What recovery did with one WAL.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -82,8 +82,8 @@ pub fn compact_wal(stream: &str, dir: &Path, wal: &Path, seq: u64) -> Result<Rec
         reason: None,
         quarantined: None,
     };
-    let contents = match read_wal(wal) {
-        Ok(c) => c,
+    let mut batches = match WalBatches::open(wal) {
+        Ok(b) => b,
         Err(e) => {
             out.discarded_bytes = std::fs::metadata(wal).map(|m| m.len()).unwrap_or(0);
             out.reason = Some(format!("header unreadable: {e}"));
@@ -91,12 +91,15 @@ pub fn compact_wal(stream: &str, dir: &Path, wal: &Path, seq: u64) -> Result<Rec
             return Ok(out);
         }
     };
-    out.rows = contents.batches.iter().map(|b| b.num_rows() as u64).sum();
-    out.discarded_bytes = contents.discarded_bytes;
-    out.reason = contents.stop_reason;
-    if out.rows > 0 {
-        write_segment(&segment_path(dir, seq), &contents.schema, &contents.batches)?;
+    let schema = batches.schema();
+    // Streamed: one WAL batch in memory at a time. No segment for a WAL without rows.
+    let mut rows = (&mut batches).filter(|b| b.num_rows() > 0).peekable();
+    if rows.peek().is_some() {
+        out.rows = write_segment(&segment_path(dir, seq), &schema, &mut rows)?;
     }
+    drop(rows);
+    out.discarded_bytes = batches.discarded_bytes();
+    out.reason = batches.stop_reason();
     if out.discarded_bytes > 0 {
         out.quarantined = Some(quarantine(dir, wal)?.display().to_string());
     } else {

@@ -13,16 +13,31 @@ use parquet::file::properties::WriterProperties;
 use crate::error::SessionError;
 use crate::paths::sync_dir;
 
+/// Rows per Parquet row group. The writer holds a row group's encoded columns in memory
+/// until it is complete, so this bounds what a compaction holds at once (about 2 MB for the
+/// widest stream) regardless of the segment's size.
+pub const ROW_GROUP_ROWS: usize = 16_384;
+
 /// Writes `batches` as the Parquet segment `path`: to `path.tmp`, fsync, rename, dir fsync.
-pub fn write_segment(path: &Path, schema: &SchemaRef, batches: &[RecordBatch]) -> Result<u64, SessionError> {
+///
+/// The batches are consumed one at a time, so a caller that streams them (compaction reads
+/// a WAL batch by batch) never holds the whole segment in memory.
+pub fn write_segment(
+    path: &Path,
+    schema: &SchemaRef,
+    batches: impl IntoIterator<Item = RecordBatch>,
+) -> Result<u64, SessionError> {
     let tmp = PathBuf::from(format!("{}.tmp", path.display()));
     let perr = |source| SessionError::Parquet { path: tmp.clone(), source };
     let file = File::create(&tmp).map_err(SessionError::io(&tmp, "creating the segment"))?;
-    let props = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::default())).build();
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
+        .build();
     let mut writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
     let mut rows = 0u64;
     for batch in batches {
-        writer.write(batch).map_err(perr)?;
+        writer.write(&batch).map_err(perr)?;
         rows += batch.num_rows() as u64;
     }
     let file = writer.into_inner().map_err(perr)?;

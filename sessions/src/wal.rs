@@ -58,18 +58,6 @@ impl WalWriter {
     }
 }
 
-/// What could be read back from a WAL.
-pub struct WalContents {
-    /// The schema in the WAL's header.
-    pub schema: SchemaRef,
-    /// Every intact batch, in order.
-    pub batches: Vec<RecordBatch>,
-    /// Bytes after the last intact batch that could not be read (a torn or corrupt tail).
-    pub discarded_bytes: u64,
-    /// Why reading stopped early, if it did.
-    pub stop_reason: Option<String>,
-}
-
 /// Counts the bytes the IPC reader actually consumed.
 struct CountingReader<R> {
     inner: R,
@@ -84,38 +72,72 @@ impl<R: Read> Read for CountingReader<R> {
     }
 }
 
-/// Reads every intact batch of the WAL at `path`, tolerating a torn tail.
+/// The intact batches of a WAL, read one at a time, tolerating a torn tail.
 ///
-/// Fails only if the header (schema) itself cannot be read.
-pub fn read_wal(path: &Path) -> Result<WalContents, SessionError> {
-    let file = File::open(path).map_err(SessionError::io(path, "opening the WAL"))?;
-    let len = file.metadata().map_err(SessionError::io(path, "stat of the WAL"))?.len();
-    let counting = CountingReader { inner: BufReader::new(file), consumed: 0 };
-    let mut reader = StreamReader::try_new(counting, None)
-        .map_err(|source| SessionError::Ipc { path: path.to_path_buf(), source })?;
-    let schema = reader.schema();
-    let mut batches = Vec::new();
-    let mut good_end = reader.get_ref().consumed;
-    let mut stop_reason = None;
-    loop {
-        match reader.next() {
+/// Compaction streams them into the segment, so a WAL never has to fit in memory at once;
+/// once the iterator is done, [`WalBatches::discarded_bytes`] and
+/// [`WalBatches::stop_reason`] say how much of the file could not be read, and why.
+pub struct WalBatches {
+    reader: StreamReader<CountingReader<BufReader<File>>>,
+    len: u64,
+    good_end: u64,
+    stop_reason: Option<String>,
+    done: bool,
+}
+
+impl WalBatches {
+    /// Opens the WAL at `path`; fails only if its header (schema) cannot be read.
+    pub fn open(path: &Path) -> Result<WalBatches, SessionError> {
+        let file = File::open(path).map_err(SessionError::io(path, "opening the WAL"))?;
+        let len = file.metadata().map_err(SessionError::io(path, "stat of the WAL"))?.len();
+        let counting = CountingReader { inner: BufReader::new(file), consumed: 0 };
+        let reader = StreamReader::try_new(counting, None)
+            .map_err(|source| SessionError::Ipc { path: path.to_path_buf(), source })?;
+        let good_end = reader.get_ref().consumed;
+        Ok(WalBatches { reader, len, good_end, stop_reason: None, done: false })
+    }
+
+    /// The schema in the WAL's header.
+    pub fn schema(&self) -> SchemaRef {
+        self.reader.schema()
+    }
+
+    /// Bytes after the last intact batch read so far (all of them once iteration is done).
+    pub fn discarded_bytes(&self) -> u64 {
+        self.len.saturating_sub(self.good_end)
+    }
+
+    /// Why reading stopped before the end of the file, if it did (known once done).
+    pub fn stop_reason(&self) -> Option<String> {
+        match &self.stop_reason {
+            None if self.done && self.discarded_bytes() > 0 => Some("bytes after the end-of-stream marker".into()),
+            reason => reason.clone(),
+        }
+    }
+}
+
+impl Iterator for WalBatches {
+    type Item = RecordBatch;
+
+    fn next(&mut self) -> Option<RecordBatch> {
+        if self.done {
+            return None;
+        }
+        match self.reader.next() {
             Some(Ok(batch)) => {
-                batches.push(batch);
-                good_end = reader.get_ref().consumed;
+                self.good_end = self.reader.get_ref().consumed;
+                Some(batch)
             }
             Some(Err(e)) => {
-                stop_reason = Some(e.to_string());
-                break;
+                self.stop_reason = Some(e.to_string());
+                self.done = true;
+                None
             }
             None => {
-                good_end = reader.get_ref().consumed;
-                break;
+                self.good_end = self.reader.get_ref().consumed;
+                self.done = true;
+                None
             }
         }
     }
-    let discarded_bytes = len.saturating_sub(good_end);
-    if discarded_bytes > 0 && stop_reason.is_none() {
-        stop_reason = Some("bytes after the end-of-stream marker".into());
-    }
-    Ok(WalContents { schema, batches, discarded_bytes, stop_reason })
 }

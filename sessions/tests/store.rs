@@ -94,6 +94,33 @@ fn rows_roundtrip_across_segments_in_order() {
 }
 
 #[test]
+fn a_large_segment_is_written_in_bounded_row_groups_and_reads_back_in_order() {
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    let rows = 2 * stretchcap_sessions::ROW_GROUP_ROWS as u64 + 1_000;
+    let session = new_session(&dir, FlushPolicy { rows: 1_000, interval_ms: 100_000, segment_rows: rows });
+    let mut w = ok(session.writer::<MocapFrame>());
+    for i in 0..rows {
+        ok(w.append(frame(i), HostTimeNs(i)));
+    }
+    ok(w.close());
+    ok(session.close(serde_json::json!({"ok": true})));
+    drop(session);
+
+    // One WAL of 34 batches, streamed into one segment of three row groups.
+    let segments = ok(list_segments(&dir, MocapFrame::STREAM));
+    assert_eq!(segments.len(), 1);
+    let file = ok(std::fs::File::open(&segments[0].path));
+    let meta = ok(parquet::file::reader::SerializedFileReader::new(file));
+    let groups: Vec<i64> =
+        parquet::file::reader::FileReader::metadata(&meta).row_groups().iter().map(|g| g.num_rows()).collect();
+    assert_eq!(groups, vec![16_384, 16_384, 1_000]);
+    let back = ok(ok(StreamReader::<MocapFrame>::open(&dir)).read_all());
+    assert_eq!(back.len() as u64, rows);
+    assert!(back.iter().enumerate().all(|(i, r)| r == &frame(i as u64)));
+}
+
+#[test]
 fn flush_by_rows_and_by_interval() {
     let tmp = ok(tempfile::tempdir());
     let session = new_session(&tmp.path().join("s"), FlushPolicy { rows: 5, interval_ms: 100, segment_rows: 1000 });
