@@ -5,6 +5,9 @@ mod commands;
 /// mimalloc instead of the system allocator: with glibc's per-thread arenas, the service's
 /// resident memory grew to three times its live heap over a few minutes of 10× capture
 /// (heaptrack: 134 MB live, 450 MB resident) and did not come back between sessions.
+/// The `system-alloc` feature leaves it out, so that heap profilers that hook `malloc`
+/// (heaptrack, valgrind) see every allocation.
+#[cfg(not(feature = "system-alloc"))]
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
