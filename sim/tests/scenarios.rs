@@ -103,3 +103,40 @@ fn the_folded_elbow_hides_its_inside_markers() {
     assert!(bent > 0 && straight > 0);
     assert!(b < 0.5 * st, "bent {b} vs straight {st}");
 }
+
+/// The biceps' elbow bends only the sheet's distal end: at a strong flexion the vertices
+/// there have moved far from their seat, while on the proximal half the bulge only pushes
+/// the skin out from the axis and shortens it along the arm by at most 4 %.
+#[test]
+fn the_biceps_elbow_bends_the_sheets_distal_end_and_nothing_else() {
+    let (s, _) = common::scenario("biceps", 5, 90.0);
+    let seated = s.seated();
+    let (mut frames, mut distal_moved, mut proximal_off) = (0, f64::INFINITY, 0.0_f64);
+    for k in 0..=900 {
+        let pose = s.pose(k as f64 * 0.1);
+        assert_eq!(pose.drive.len(), 2, "bulge height and flexion");
+        if pose.drive[1] < 110.0 {
+            continue;
+        }
+        frames += 1;
+        let (mut sum, mut n) = (0.0, 0);
+        for (p, q) in seated.iter().zip(&pose.vertices) {
+            if p[2] > 110.0 {
+                sum += ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                n += 1;
+            } else if p[2] < 0.0 {
+                // Radial: the same angle about the axis; axial: at most 4 % shorter.
+                let turned = (p[0] * q[1] - p[1] * q[0]).atan2(p[0] * q[0] + p[1] * q[1]).abs();
+                let along = (q[2] - p[2]).abs() - 0.04 * p[2].abs();
+                proximal_off = proximal_off.max(turned.to_degrees()).max(along);
+            }
+        }
+        distal_moved = distal_moved.min(sum / n.max(1) as f64);
+    }
+    eprintln!(
+        "{frames} instants flexed beyond 110°: distal end moved ≥ {distal_moved:.1} mm on average, proximal half off radial by ≤ {proximal_off:.2e}"
+    );
+    assert!(frames > 10, "the take flexes the elbow beyond 110° in only {frames} of 901 instants");
+    assert!(distal_moved > 20.0, "the distal end moved only {distal_moved} mm");
+    assert!(proximal_off < 1e-6, "the proximal half moved off radial by {proximal_off}");
+}

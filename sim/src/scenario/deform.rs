@@ -8,7 +8,7 @@ use rand::Rng;
 use crate::geom::{Capsule, V3, add, dot, normalize, scale, sub};
 use crate::motion::SmoothSignal;
 use crate::scenario::mount::Seat;
-use crate::scenario::spec::{DeformationSpec, MotionSpec};
+use crate::scenario::spec::{DeformationSpec, ElbowSpec, MotionSpec};
 
 /// A deformed vertex: where it is and which way its base surface faces.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,6 +95,8 @@ pub enum Deformation {
         length: f64,
         /// The largest height, mm.
         max: f64,
+        /// The elbow under the distal end, if any.
+        elbow: Option<Elbow>,
     },
     /// See [`DeformationSpec::Poke`].
     Poke {
@@ -110,6 +112,42 @@ pub enum Deformation {
         /// Reach, mm.
         reach: f64,
     },
+}
+
+/// The elbow of a bulge scenario (see [`ElbowSpec`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Elbow {
+    /// Flexion, degrees.
+    flexion: SmoothSignal,
+    /// The flexion's range, degrees.
+    range: [f64; 2],
+    /// Bending region, mm.
+    region: f64,
+    /// Joint position, mm.
+    center: f64,
+    /// Hinge offset, mm.
+    hinge: f64,
+    /// Fold at full flexion, mm.
+    fold: f64,
+    /// Share of the bulge's height that follows the flexion.
+    follow: f64,
+}
+
+impl Elbow {
+    /// The bend at flexion `f` (degrees) and the fold's height then.
+    fn bend(&self, f: f64) -> (Bend, f64) {
+        let b = Bend::new(f, 0.0, self.region, self.center, self.hinge);
+        let most = self.range[0].abs().max(self.range[1].abs()).to_radians();
+        let fold = if most > 0.0 { self.fold * b.angle / most } else { 0.0 };
+        (b, fold)
+    }
+
+    /// The bulge's height at flexion `f` when its own signal is at `own` (of `max`).
+    fn height(&self, own: f64, f: f64, max: f64) -> f64 {
+        let span = self.range[1] - self.range[0];
+        let flexed = if span > 0.0 { ((f - self.range[0]) / span).clamp(0.0, 1.0) } else { 0.0 };
+        self.follow * max * flexed + (1.0 - self.follow) * own
+    }
 }
 
 fn scaled(full: [f64; 2], range: [f64; 2]) -> (f64, f64) {
@@ -158,11 +196,31 @@ impl Deformation {
             DeformationSpec::Twist { max_deg, ellipticity } => {
                 Deformation::Twist { angle: signal(rng, [-max_deg, max_deg], 0.0), max_deg, ellipticity }
             }
-            DeformationSpec::Bulge { max_mm, width_deg, length_mm } => Deformation::Bulge {
+            DeformationSpec::Bulge { max_mm, width_deg, length_mm, ref elbow } => Deformation::Bulge {
                 height: signal(rng, [0.0, max_mm], 0.0),
                 width: width_deg.to_radians(),
                 length: length_mm,
                 max: max_mm,
+                elbow: elbow.as_ref().map(|e: &ElbowSpec| {
+                    let rest =
+                        0.0_f64.clamp(e.flexion_deg[0].min(e.flexion_deg[1]), e.flexion_deg[0].max(e.flexion_deg[1]));
+                    Elbow {
+                        flexion: SmoothSignal::new(
+                            rng,
+                            duration_s,
+                            every * 1.3,
+                            e.flexion_deg[0],
+                            e.flexion_deg[1],
+                            rest,
+                        ),
+                        range: e.flexion_deg,
+                        region: e.region_mm.max(1e-6),
+                        center: e.center_mm,
+                        hinge: e.hinge_mm,
+                        fold: e.fold_mm,
+                        follow: e.follow.clamp(0.0, 1.0),
+                    }
+                }),
             },
             DeformationSpec::Poke { max_depth_mm, radius_mm } => {
                 let (lo, hi) = scaled([0.0, max_depth_mm], motion.range);
@@ -202,7 +260,8 @@ impl Deformation {
             Deformation::Inflate { .. } => vec!["diameter_factor".into()],
             Deformation::Bend { .. } => vec!["flexion_deg".into(), "deviation_deg".into(), "swell".into()],
             Deformation::Twist { .. } => vec!["twist_deg".into()],
-            Deformation::Bulge { .. } => vec!["bulge_mm".into()],
+            Deformation::Bulge { elbow: None, .. } => vec!["bulge_mm".into()],
+            Deformation::Bulge { elbow: Some(_), .. } => vec!["bulge_mm".into(), "flexion_deg".into()],
             Deformation::Poke { .. } => vec!["depth_mm".into(), "x_mm".into(), "y_mm".into()],
             Deformation::Strings { clips, .. } => (0..clips.len()).map(|i| format!("pull_{i}_mm")).collect(),
         }
@@ -216,7 +275,11 @@ impl Deformation {
                 vec![flexion.value(t), deviation.value(t), swell.value(t)]
             }
             Deformation::Twist { angle, .. } => vec![angle.value(t)],
-            Deformation::Bulge { height, .. } => vec![height.value(t)],
+            Deformation::Bulge { height, elbow: None, .. } => vec![height.value(t)],
+            Deformation::Bulge { height, elbow: Some(e), max, .. } => {
+                let f = e.flexion.value(t);
+                vec![e.height(height.value(t), f, *max), f]
+            }
             Deformation::Poke { events, .. } => match active_poke(events, t) {
                 Some((e, d)) => vec![d, e.center[0], e.center[1]],
                 None => vec![0.0, f64::NAN, f64::NAN],
@@ -257,9 +320,17 @@ impl Deformation {
                     })
                     .collect()
             }
-            Deformation::Bulge { height, width, length, max } => {
-                let h = height.value(t);
-                seats.iter().map(|s| bulge(*s, h, *width, *length, *max)).collect()
+            Deformation::Bulge { height, width, length, max, elbow } => {
+                let own = height.value(t);
+                match elbow {
+                    None => seats.iter().map(|s| placed(bulge(*s, own, *width, *length, *max))).collect(),
+                    Some(e) => {
+                        let f = e.flexion.value(t);
+                        let h = e.height(own, f, *max);
+                        let (b, fold) = e.bend(f);
+                        seats.iter().map(|s| b.apply(bulge(*s, h, *width, *length, *max), fold, 0.0)).collect()
+                    }
+                }
             }
             Deformation::Poke { events, radius } => {
                 let active = active_poke(events, t);
@@ -301,28 +372,11 @@ impl Deformation {
         match (self, extent.radius) {
             (Deformation::Bend { flexion, deviation, region, center, hinge, fold, .. }, Some(r)) => {
                 let b = Bend::new(flexion.value(t), deviation.value(t), *region, *center, *hinge);
-                let mut caps = Vec::new();
-                // Beyond 90° the soft tissue of the two segments closes over the crease and
-                // buries the skin there (assumption; its size grows with the fold and angle).
-                let closing = ((b.angle.to_degrees() - 90.0) / 50.0).clamp(0.0, 1.0);
-                if *fold > 0.0 && closing > 0.0 {
-                    let alpha = 0.5 * b.angle;
-                    let crease = add(b.axis(0.5 * b.region), scale(b.section_normal(alpha), r));
-                    let half = scale(b.v, 0.8 * r);
-                    caps.push(Capsule { a: add(crease, half), b: sub(crease, half), radius: 4.0 * fold * closing });
-                }
-                let r = r - 1.0;
-                caps.push(Capsule { a: [0.0, 0.0, extent.z_min - reach], b: [0.0, 0.0, b.z0], radius: r });
-                let pieces = 6;
-                let mut prev = b.axis(0.0);
-                for k in 1..=pieces {
-                    let next = b.axis(b.region * k as f64 / pieces as f64);
-                    caps.push(Capsule { a: prev, b: next, radius: r });
-                    prev = next;
-                }
-                let far = b.axis(b.region + (extent.z_max - b.z0 - b.region).max(0.0) + reach);
-                caps.push(Capsule { a: prev, b: far, radius: r });
-                caps
+                bent_limb(&b, *fold, extent, r, reach)
+            }
+            (Deformation::Bulge { elbow: Some(e), .. }, Some(r)) => {
+                let (b, _) = e.bend(e.flexion.value(t));
+                bent_limb(&b, e.fold, extent, r, reach)
             }
             (Deformation::Poke { events, radius }, _) => match active_poke(events, t) {
                 Some((e, d)) => {
@@ -342,6 +396,33 @@ impl Deformation {
             (_, None) => vec![],
         }
     }
+}
+
+/// The occluders of a limb bent by `b`: the straight part before the joint, the joint in
+/// six pieces, the bent part after it, and past 90° the tissue closing over the crease.
+fn bent_limb(b: &Bend, fold: f64, extent: &Extent, r: f64, reach: f64) -> Vec<Capsule> {
+    let mut caps = Vec::new();
+    // Beyond 90° the soft tissue of the two segments closes over the crease and
+    // buries the skin there (assumption; its size grows with the fold and angle).
+    let closing = ((b.angle.to_degrees() - 90.0) / 50.0).clamp(0.0, 1.0);
+    if fold > 0.0 && closing > 0.0 {
+        let alpha = 0.5 * b.angle;
+        let crease = add(b.axis(0.5 * b.region), scale(b.section_normal(alpha), r));
+        let half = scale(b.v, 0.8 * r);
+        caps.push(Capsule { a: add(crease, half), b: sub(crease, half), radius: 4.0 * fold * closing });
+    }
+    let r = r - 1.0;
+    caps.push(Capsule { a: [0.0, 0.0, extent.z_min - reach], b: [0.0, 0.0, b.z0], radius: r });
+    let pieces = 6;
+    let mut prev = b.axis(0.0);
+    for k in 1..=pieces {
+        let next = b.axis(b.region * k as f64 / pieces as f64);
+        caps.push(Capsule { a: prev, b: next, radius: r });
+        prev = next;
+    }
+    let far = b.axis(b.region + (extent.z_max - b.z0 - b.region).max(0.0) + reach);
+    caps.push(Capsule { a: prev, b: far, radius: r });
+    caps
 }
 
 fn active_poke(events: &[PokeEvent], t: f64) -> Option<(PokeEvent, f64)> {
@@ -367,16 +448,20 @@ fn inflate(seat: Seat, k: f64, profile: f64) -> Placed {
     Placed { position: [rho * c, rho * s, z * axial], normal: normalize([c, s, -drho_dz]) }
 }
 
-fn bulge(seat: Seat, h: f64, width: f64, length: f64, max: f64) -> Placed {
-    let Seat::Limb { theta, z, radius } = seat else {
-        return Placed { position: seat.position(), normal: seat.normal() };
-    };
+/// The seat moved by a bulge of height `h`: pushed out radially under the belly, the skin
+/// shortened along the arm by up to 4 %.
+fn bulge(seat: Seat, h: f64, width: f64, length: f64, max: f64) -> Seat {
+    let Seat::Limb { theta, z, radius } = seat else { return seat };
     let dtheta = (theta + PI).rem_euclid(2.0 * PI) - PI;
     let along = if z.abs() < 0.5 * length { (PI * z / length).cos().powi(2) } else { 0.0 };
     let rho = radius + h * (-(dtheta / width).powi(2)).exp() * along;
     let shorten = 1.0 - 0.04 * if max > 0.0 { h / max } else { 0.0 };
-    let (s, c) = theta.sin_cos();
-    Placed { position: [rho * c, rho * s, z * shorten], normal: [c, s, 0.0] }
+    Seat::Limb { theta, z: z * shorten, radius: rho }
+}
+
+/// A seat placed where it is, with its own normal.
+fn placed(seat: Seat) -> Placed {
+    Placed { position: seat.position(), normal: seat.normal() }
 }
 
 /// A bend of the limb into a circular arc over `[z0, z0 + region]`, toward `u`, about a

@@ -95,6 +95,10 @@ pub enum DeformationSpec {
         width_deg: f64,
         /// Length of the bulge along the arm, mm.
         length_mm: f64,
+        /// The elbow under the sheet's distal end (`[deformation.elbow]`): the arm flexing
+        /// bends that end, and the biceps contracts with it. None: the arm stays straight.
+        #[serde(default)]
+        elbow: Option<ElbowSpec>,
     },
     /// A finger pressing local dents into a flat sensor on foam.
     Poke {
@@ -112,6 +116,29 @@ pub enum DeformationSpec {
         /// How far a clip's pull reaches into the sheet (σ of a Gaussian), mm.
         reach_mm: f64,
     },
+}
+
+/// The elbow of an upper-arm scenario (`[deformation.elbow]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElbowSpec {
+    /// Flexion range (bending toward the limb's +x side, the biceps' own), degrees.
+    pub flexion_deg: [f64; 2],
+    /// Length of the bending region along the axis, mm.
+    pub region_mm: f64,
+    /// Axial position of the joint's middle relative to the sensor's middle, mm. The limb
+    /// beyond the joint (larger z) moves; below it stays.
+    pub center_mm: f64,
+    /// As in `bend`: how far toward the inside of the bend the hinge line lies, mm.
+    #[serde(default)]
+    pub hinge_mm: f64,
+    /// Height of the skin fold on the inside of the bend at full flexion, mm.
+    #[serde(default)]
+    pub fold_mm: f64,
+    /// Share of the bulge's height that follows the flexion (a biceps contracts as the arm
+    /// flexes), 0 to 1; the rest moves on the bulge's own signal.
+    #[serde(default)]
+    pub follow: f64,
 }
 
 /// Timing and range of the driving motion.
