@@ -22,8 +22,9 @@ if ! python3 -c "import pyarrow" >/dev/null 2>&1; then
 fi
 python3 -c "import pyarrow; print('pyarrow', pyarrow.__version__)"
 
-# three.js for the viewer, pinned by viewer/package-lock.json, served from viewer/node_modules.
-VIEWER="$(cd "$(dirname "$0")/.." && pwd)/viewer"
+# three.js for the viewer, pinned by viewer/web/package-lock.json, served from
+# viewer/web/node_modules beside the viewer's page and script.
+VIEWER="$(cd "$(dirname "$0")/.." && pwd)/viewer/web"
 if [ ! -f "$VIEWER/node_modules/three/build/three.module.js" ]; then
   npm ci --prefix "$VIEWER" --no-audit --no-fund --loglevel=error
 fi

@@ -5,8 +5,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use kameo::actor::Recipient;
 use kameo::error::SendError;
-use stretchcap_config::FullQueue;
 use stretchcap_schemas::streams::EventKind;
+use stretchcap_settings::FullQueue;
 
 use crate::error::SpineError;
 use crate::events::EventSink;

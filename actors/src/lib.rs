@@ -25,22 +25,18 @@ mod error;
 mod events;
 mod messages;
 mod meters;
+mod pace;
 mod recorder;
 mod stage;
 mod supervisor;
-
-pub mod emulators;
-pub mod graph;
-pub mod model_files;
-pub mod stages;
-pub mod viewer;
 
 pub use edge::{Edge, EdgeStats};
 pub use error::SpineError;
 pub use events::EventSink;
 pub use messages::{CloseStream, Drain, Rows};
 pub use meters::{MeterKind, Meters};
+pub use pace::{Pace, Pacer};
 pub use recorder::{Recorder, RecorderArgs};
-pub use stage::{StageContext, StageRegistry, StageState, StageStatus, restart_in_place, resume_after_panic};
+pub use stage::{StageContext, StageRegistry, StageState, StageStatus, heavy, restart_in_place, resume_after_panic};
 pub use stretchcap_schemas::{Clock, ManualClock, SharedClock, SystemClock};
-pub use supervisor::{QueueDepths, SessionSupervisor, Spawner, SupervisorArgs};
+pub use supervisor::{QueueDepths, SessionSupervisor, Spawner, SupervisorArgs, flush_policy};

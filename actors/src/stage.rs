@@ -8,8 +8,8 @@ use std::sync::{Arc, Mutex};
 use kameo::actor::{Actor, WeakActorRef};
 use kameo::error::{ActorStopReason, PanicError};
 use serde::Serialize;
-use stretchcap_config::{RestartPolicyConfig, StageConfig};
 use stretchcap_schemas::streams::EventKind;
+use stretchcap_settings::{RestartPolicyConfig, StageConfig};
 
 use crate::events::EventSink;
 
@@ -206,7 +206,8 @@ pub async fn restart_in_place<A: Actor>(
 /// stage keeps its context in `self.args.stage`. `stage_hooks!(rebuild)`: after a panic its
 /// state is rebuilt from a clone of `self.args` ([`restart_in_place`]).
 /// `stage_hooks!(resume)`: it resumes with the state it has ([`resume_after_panic`]); say
-/// above the call why that state stays consistent.
+/// above the call why that state stays consistent. The crate using it names `kameo`.
+#[macro_export]
 macro_rules! stage_hooks {
     (rebuild) => {
         async fn on_panic(
@@ -216,10 +217,10 @@ macro_rules! stage_hooks {
         ) -> Result<std::ops::ControlFlow<kameo::error::ActorStopReason>, Self::Error> {
             let args = self.args.clone();
             let stage = self.args.stage.clone();
-            $crate::stage::restart_in_place(self, args, &stage, actor_ref, err).await
+            $crate::restart_in_place(self, args, &stage, actor_ref, err).await
         }
 
-        $crate::stage::stage_hooks!(@stop);
+        $crate::stage_hooks!(@stop);
     };
     (resume) => {
         async fn on_panic(
@@ -227,10 +228,10 @@ macro_rules! stage_hooks {
             _: kameo::actor::WeakActorRef<Self>,
             err: kameo::error::PanicError,
         ) -> Result<std::ops::ControlFlow<kameo::error::ActorStopReason>, Self::Error> {
-            Ok($crate::stage::resume_after_panic(&self.args.stage, err))
+            Ok($crate::resume_after_panic(&self.args.stage, err))
         }
 
-        $crate::stage::stage_hooks!(@stop);
+        $crate::stage_hooks!(@stop);
     };
     (@stop) => {
         async fn on_stop(
@@ -243,7 +244,6 @@ macro_rules! stage_hooks {
         }
     };
 }
-pub(crate) use stage_hooks;
 
 /// Resumes a stage after a panic with the state it has, for stages whose state stays
 /// consistent when a handler panics (queues only appended to and popped from): nothing held
@@ -261,7 +261,7 @@ pub fn resume_after_panic(stage: &StageContext, err: PanicError) -> ControlFlow<
 
 /// Runs CPU-heavy `f` inside a stage without starving the runtime's other tasks (serial and
 /// UDP reads): on a multi-threaded runtime the worker hands its other tasks off first.
-pub(crate) fn heavy<T>(f: impl FnOnce() -> T) -> T {
+pub fn heavy<T>(f: impl FnOnce() -> T) -> T {
     match tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()) {
         Ok(tokio::runtime::RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
         _ => f(),

@@ -9,10 +9,11 @@ use kameo::error::{ActorStopReason, Infallible};
 use kameo::mailbox;
 use kameo::message::Message;
 use kameo::supervision::{RestartPolicy, SupervisionStrategy};
-use stretchcap_config::SessionConfig;
 use stretchcap_schemas::streams::{EventKind, PipelineEvent};
 use stretchcap_schemas::{SharedClock, StreamRecord};
+use stretchcap_sessions::FlushPolicy;
 use stretchcap_sessions::Session;
+use stretchcap_settings::{FlushConfig, SessionConfig};
 
 use crate::edge::Edge;
 use crate::events::EventSink;
@@ -282,4 +283,9 @@ impl Spawner {
         self.supervisor.wait_for_shutdown().await;
         status
     }
+}
+
+/// The session store's flush policy for a config's `[flush]` section.
+pub fn flush_policy(c: FlushConfig) -> FlushPolicy {
+    FlushPolicy { rows: c.rows, interval_ms: c.interval_ms, segment_rows: c.segment_rows }
 }

@@ -12,10 +12,10 @@ use std::ops::ControlFlow;
 use kameo::error::{ActorStopReason, PanicError};
 use kameo::message::{Context, Message};
 use stretchcap_actors::{Drain, Edge, Rows, Spawner, StageContext, StageState, SystemClock, restart_in_place};
-use stretchcap_config::SessionConfig;
 use stretchcap_schemas::streams::{EventKind, MocapFrame, PipelineEvent};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 use stretchcap_sessions::{Anchors, Session, StreamReader};
+use stretchcap_settings::SessionConfig;
 
 fn ok<T, E: std::fmt::Display>(r: Result<T, E>) -> T {
     match r {
@@ -26,7 +26,7 @@ fn ok<T, E: std::fmt::Display>(r: Result<T, E>) -> T {
 
 fn config(stages: &str) -> Arc<SessionConfig> {
     let text = format!("[session]\nname = \"t\"\noutput_dir = \"out\"\n[flush]\ninterval_ms = 20\n{stages}");
-    Arc::new(ok(stretchcap_config::parse_str(&text, std::path::Path::new("test.toml"))))
+    Arc::new(ok(stretchcap_settings::parse_str(&text, std::path::Path::new("test.toml"))))
 }
 
 fn frame(i: u64) -> MocapFrame {
@@ -113,7 +113,7 @@ async fn graph(stages: &str, relay: impl FnOnce(StageContext, Edge<Rows<MocapFra
         &tmp.path().join("s"),
         cfg.to_json(),
         Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        cfg.flush,
+        stretchcap_actors::flush_policy(cfg.flush),
     ));
     let spawner = Spawner::new(cfg, SystemClock::shared());
     spawner.record_events(&session).await;

@@ -1,6 +1,10 @@
 //! `stretchcap`: the command-line entry point.
 
+mod bench;
 mod commands;
+mod layout;
+mod progress;
+mod sim;
 
 /// mimalloc instead of the system allocator: with glibc's per-thread arenas, the service's
 /// resident memory grew to three times its live heap over a few minutes of 10× capture
@@ -30,13 +34,13 @@ enum Command {
     Config(commands::config::ConfigCommand),
     /// Sensor layouts: validate, mesh, readout matrix, exports for fabrication.
     #[command(subcommand)]
-    Layout(commands::layout::LayoutCommand),
+    Layout(layout::LayoutCommand),
     /// Label a session's mocap tracks with the sensor's marker vertices (elastic proxies).
-    Label(commands::label::Args),
+    Label(stretchcap_workflows::label::LabelSpec),
     /// Train a regressor (MLP, linear, SVR) from cell capacitances to marker positions.
-    Train(commands::train::Args),
+    Train(stretchcap_workflows::train::TrainSpec),
     /// A trained model's marker error on a labeled session.
-    Eval(commands::eval::Args),
+    Eval(stretchcap_workflows::eval::EvalSpec),
     /// The paper's tables regenerated on simulated sessions.
     #[command(subcommand)]
     Study(commands::study::StudyCommand),
@@ -44,28 +48,28 @@ enum Command {
     #[command(subcommand)]
     Mesh(commands::mesh::MeshCommand),
     /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
-    Simulate(commands::simulate::Args),
+    Simulate(stretchcap_workflows::simulate::SimulateSpec),
     /// Record a session live: the board on its serial port, the mocap over NatNet.
-    Record(commands::record::Args),
+    Record(stretchcap_workflows::record::RecordSpec),
     /// The whole job on simulated hardware: record, label, train, reconstruct live, score.
-    Demo(commands::demo::Args),
+    Demo(stretchcap_workflows::demo::DemoSpec),
     /// Reconstruct the sensor live from the board alone with a trained model (no mocap).
-    Live(commands::record::LiveArgs),
+    Live(stretchcap_workflows::record::LiveSpec),
     /// The long-running lab capture service: sources kept warm, sessions on command.
     Serve(commands::serve::Args),
     /// Control a running `serve`: start, stop, annotate, list sessions, status.
     Ctl(commands::ctl::Args),
     /// Re-run the acquisition graph from a session's raw streams into a new session.
-    Replay(commands::replay::Args),
+    Replay(stretchcap_workflows::replay::ReplaySpec),
     /// Import data captured elsewhere (C3D, Motive CSV) as a session.
     #[command(subcommand)]
     Import(commands::import::ImportCommand),
     /// Run the board or mocap emulator live, in real time.
     #[command(subcommand)]
-    Sim(commands::sim::SimCommand),
+    Sim(sim::SimCommand),
     /// Benchmarks whose figures go into docs/benchmarks.md.
     #[command(subcommand)]
-    Bench(commands::bench::BenchCommand),
+    Bench(bench::BenchCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -80,14 +84,14 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Config(cmd) => commands::config::run(cmd),
-        Command::Layout(cmd) => commands::layout::run(cmd),
+        Command::Layout(cmd) => layout::run(cmd),
         Command::Label(args) => commands::label::run(args),
         Command::Train(args) => commands::train::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Study(cmd) => commands::study::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
-        Command::Sim(cmd) => commands::sim::run(cmd),
+        Command::Sim(cmd) => sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
         Command::Serve(args) => commands::serve::run(args),
         Command::Ctl(args) => commands::ctl::run(args),
@@ -95,7 +99,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(args) => commands::demo::run(args),
         Command::Live(args) => commands::record::run_live(args),
         Command::Import(cmd) => commands::import::run(cmd),
-        Command::Bench(cmd) => commands::bench::run(cmd),
+        Command::Bench(cmd) => bench::run(cmd),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

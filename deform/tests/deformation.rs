@@ -16,7 +16,7 @@ use stretchcap_sim::scenario::spec::ScenarioSpec;
 
 fn scenario(name: &str) -> Scenario {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
-    let spec: ScenarioSpec = stretchcap_config::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
+    let spec: ScenarioSpec = stretchcap_settings::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
     let layout_path = dir.join(&spec.layout);
     let layout = Layout::from_toml(&std::fs::read_to_string(&layout_path).unwrap(), "layout").unwrap();
     let mesh = build_mesh(&layout, MeshParams::default()).unwrap();

@@ -28,7 +28,7 @@ fn take_with_positions(
     seconds: f64,
 ) -> (MarkerModel, Vec<Frame>, Vec<Vec<Option<usize>>>, Vec<Vec<[f64; 3]>>) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios");
-    let spec: ScenarioSpec = stretchcap_config::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
+    let spec: ScenarioSpec = stretchcap_settings::load_toml(&dir.join(format!("{name}.toml"))).unwrap();
     let layout_path = dir.join(&spec.layout);
     let layout = Layout::from_toml(&std::fs::read_to_string(&layout_path).unwrap(), "layout").unwrap();
     let mesh = build_mesh(&layout, MeshParams::default()).unwrap();

@@ -22,6 +22,7 @@
 mod error;
 mod flush;
 mod inspect;
+mod lease;
 mod lock;
 mod manifest;
 mod paths;

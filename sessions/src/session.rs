@@ -1,6 +1,6 @@
 //! Creating, opening (with recovery) and closing a session directory.
 
-use std::collections::{BTreeSet, HashSet};
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 
@@ -8,6 +8,7 @@ use stretchcap_schemas::StreamRecord;
 
 use crate::error::SessionError;
 use crate::flush::FlushPolicy;
+use crate::lease::ActiveStreams;
 use crate::lock::SessionLock;
 use crate::manifest::{Anchors, FORMAT_VERSION, Manifest, SessionState, SoftwareInfo, StreamInfo};
 use crate::paths::{STREAMS_DIR, stream_dir};
@@ -20,8 +21,8 @@ pub struct Session {
     dir: PathBuf,
     policy: FlushPolicy,
     manifest: Mutex<Manifest>,
-    active: Mutex<HashSet<&'static str>>,
-    _lock: SessionLock,
+    active: ActiveStreams,
+    lock: Arc<SessionLock>,
 }
 
 /// Where [`Session::set_aside_stream`] keeps a stream being replaced.
@@ -75,8 +76,8 @@ impl Session {
             dir: dir.to_path_buf(),
             policy,
             manifest: Mutex::new(manifest),
-            active: Mutex::new(HashSet::new()),
-            _lock: lock,
+            active: ActiveStreams::default(),
+            lock: Arc::new(lock),
         }))
     }
 
@@ -98,8 +99,8 @@ impl Session {
             dir: dir.to_path_buf(),
             policy,
             manifest: Mutex::new(manifest),
-            active: Mutex::new(HashSet::new()),
-            _lock: lock,
+            active: ActiveStreams::default(),
+            lock: Arc::new(lock),
         };
         Ok((Arc::new(session), report))
     }
@@ -130,17 +131,14 @@ impl Session {
         policy: FlushPolicy,
     ) -> Result<StreamWriter<R>, SessionError> {
         let dir = stream_dir(&self.dir, R::STREAM);
-        if !lock(&self.active).insert(R::STREAM) {
+        let Some(lease) = self.active.lease(R::STREAM, &self.lock) else {
             return Err(SessionError::Busy {
                 path: dir,
                 detail: format!("stream `{}` already has a writer", R::STREAM),
             });
-        }
-        let opened = self.prepare_stream::<R>(&dir).and_then(|()| StreamWriter::new(self.clone(), dir, policy));
-        if opened.is_err() {
-            self.release_stream(R::STREAM);
-        }
-        opened
+        };
+        self.prepare_stream::<R>(&dir)?;
+        StreamWriter::new(lease, dir, policy)
     }
 
     fn prepare_stream<R: StreamRecord>(&self, dir: &Path) -> Result<(), SessionError> {
@@ -173,7 +171,7 @@ impl Session {
     /// in `replaced/`. `None` if there was no such stream. Refused while it has a writer.
     pub fn set_aside_stream(&self, name: &str) -> Result<Option<SetAside>, SessionError> {
         let dir = stream_dir(&self.dir, name);
-        if lock(&self.active).contains(name) {
+        if self.active.contains(name) {
             return Err(SessionError::Busy { path: dir, detail: format!("stream `{name}` has a writer") });
         }
         let mut manifest = lock(&self.manifest);
@@ -228,7 +226,7 @@ impl Session {
     /// Returns whether there was such a stream.
     pub fn remove_stream(&self, name: &str) -> Result<bool, SessionError> {
         let dir = stream_dir(&self.dir, name);
-        if lock(&self.active).contains(name) {
+        if self.active.contains(name) {
             return Err(SessionError::Busy { path: dir, detail: format!("stream `{name}` has a writer") });
         }
         let existed = dir.exists();
@@ -240,10 +238,6 @@ impl Session {
             manifest.write(&self.dir)?;
         }
         Ok(existed)
-    }
-
-    pub(crate) fn release_stream(&self, name: &str) {
-        lock(&self.active).remove(name);
     }
 
     /// Marks the session closed with the writer's final status. Writers should be closed first.

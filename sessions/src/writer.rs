@@ -1,16 +1,15 @@
 //! Appending rows to one stream: buffer, flush to the WAL, compact into segments.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use arrow::datatypes::SchemaRef;
 use stretchcap_schemas::{HostTimeNs, StreamRecord, schema_of, to_batch};
 
 use crate::error::SessionError;
 use crate::flush::FlushPolicy;
+use crate::lease::WriterLease;
 use crate::paths::{FileKind, list_stream_files, wal_path};
 use crate::recovery::compact_wal;
-use crate::session::Session;
 use crate::wal::WalWriter;
 
 /// What a flush made durable.
@@ -39,7 +38,7 @@ pub struct StreamStats {
 
 /// The single writer of one stream of a session.
 pub struct StreamWriter<R: StreamRecord> {
-    session: Arc<Session>,
+    _lease: WriterLease,
     dir: PathBuf,
     schema: SchemaRef,
     policy: FlushPolicy,
@@ -58,8 +57,8 @@ impl<R: StreamRecord> std::fmt::Debug for StreamWriter<R> {
 }
 
 impl<R: StreamRecord> StreamWriter<R> {
-    /// Opens the writer; called by [`Session::writer`] after recovering the stream.
-    pub(crate) fn new(session: Arc<Session>, dir: PathBuf, policy: FlushPolicy) -> Result<Self, SessionError> {
+    /// Opens the writer; called by `Session::writer` after recovering the stream.
+    pub(crate) fn new(lease: WriterLease, dir: PathBuf, policy: FlushPolicy) -> Result<Self, SessionError> {
         let files = list_stream_files(&dir).map_err(SessionError::io(&dir, "listing the stream"))?;
         let next_seq = files
             .iter()
@@ -69,7 +68,7 @@ impl<R: StreamRecord> StreamWriter<R> {
             .max()
             .map_or(1, |s| s + 1);
         Ok(StreamWriter {
-            session,
+            _lease: lease,
             dir,
             schema: schema_of::<R>(),
             policy,
@@ -181,6 +180,5 @@ impl<R: StreamRecord> Drop for StreamWriter<R> {
         {
             tracing::error!(stream = R::STREAM, error = %e, "could not close the WAL on drop");
         }
-        self.session.release_stream(R::STREAM);
     }
 }

@@ -16,7 +16,7 @@ pub enum ConfigCommand {
 pub fn run(cmd: ConfigCommand) -> anyhow::Result<()> {
     match cmd {
         ConfigCommand::Check { file } => {
-            let config = stretchcap_config::load(&file)?;
+            let config = stretchcap_settings::load(&file)?;
             println!("{}: ok", file.display());
             println!("{}", serde_json::to_string_pretty(&config.to_json())?);
             Ok(())

@@ -1,93 +1,11 @@
-//! `stretchcap eval MODEL --session TEST`: a trained model's marker error on a labeled
-//! session (measured markers only), as the paper reports it, with an error-over-time plot.
+//! `stretchcap eval MODEL --session TEST`: a model's marker error on a labeled session.
 
-use std::path::{Path, PathBuf};
-
-use anyhow::Context;
-use stretchcap_actors::model_files::{LoadedModel, load_model};
-use stretchcap_actors::stages::training_data::{load_training_set, sensor_identity, session_layout};
-use stretchcap_learn::ErrorStats;
-use stretchcap_sessions::Manifest;
-
-use crate::commands::plot::{PALETTE, Series, line_chart};
-
-/// Arguments of `eval`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// The model directory (or its model.json).
-    pub model: PathBuf,
-    /// The labeled test session.
-    #[arg(long)]
-    pub session: PathBuf,
-    /// Print the result as JSON.
-    #[arg(long)]
-    pub json: bool,
-    /// Where the error-over-time plot goes (default: MODEL/eval-SESSION_ID.svg).
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-}
-
-/// A model's errors on one session.
-#[derive(Debug)]
-pub struct Evaluation {
-    /// The statistics.
-    pub stats: ErrorStats,
-    /// Each evaluated frame's time from the session's first round, s.
-    pub times_s: Vec<f64>,
-    /// The test session's id.
-    pub session_id: String,
-}
-
-/// Evaluates a loaded model on a session.
-pub fn evaluate(model: &LoadedModel, session: &Path) -> anyhow::Result<Evaluation> {
-    let manifest = Manifest::read(session).with_context(|| format!("reading {}", session.display()))?;
-    let sensor = sensor_identity(&session_layout(session, &manifest)?);
-    model.card.check_sensor(&sensor).with_context(|| format!("evaluating on {}", session.display()))?;
-    let set = load_training_set(&[session.to_path_buf()])?;
-    let rows = &set.rows;
-    let predicted = model.regressor.predict(&rows.inputs)?;
-    let stats = ErrorStats::compute(&predicted, &rows.targets, &rows.observed, rows.n_markers)?;
-    let first = set.host_time_ns.first().copied().unwrap_or(0);
-    let times_s = set.host_time_ns.iter().map(|t| t.saturating_sub(first) as f64 * 1e-9).collect();
-    Ok(Evaluation { stats, times_s, session_id: set.sessions.first().cloned().unwrap_or_default() })
-}
-
-/// The error-over-time picture: every frame's mean marker error and the overall mean.
-pub fn error_plot(e: &Evaluation, model: &str) -> String {
-    let frames: Vec<(f64, f64)> = e.times_s.iter().copied().zip(e.stats.per_frame_mean_mm.iter().copied()).collect();
-    let (t0, t1) = (frames.first().map_or(0.0, |p| p.0), frames.last().map_or(1.0, |p| p.0));
-    line_chart(
-        &format!(
-            "{model} on {}: marker error per frame (mean {:.2} mm, max {:.2} mm)",
-            e.session_id, e.stats.mean_mm, e.stats.max_mm
-        ),
-        "time (s)",
-        "mean marker error (mm)",
-        &[
-            Series { label: "per frame".into(), colour: PALETTE[0], points: frames },
-            Series {
-                label: "session mean".into(),
-                colour: PALETTE[1],
-                points: vec![(t0, e.stats.mean_mm), (t1, e.stats.mean_mm)],
-            },
-        ],
-    )
-}
+use stretchcap_workflows::eval::{EvalSpec, eval};
 
 /// Runs `eval`.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = load_model(&args.model)?;
-    let e = evaluate(&model, &args.session)?;
-    let kind = model.card.regressor.kind.as_str();
-    let plot = args.plot.clone().unwrap_or_else(|| {
-        let dir = if args.model.is_dir() {
-            args.model.clone()
-        } else {
-            args.model.parent().map(Path::to_path_buf).unwrap_or_default()
-        };
-        dir.join(format!("eval-{}.svg", e.session_id))
-    });
-    std::fs::write(&plot, error_plot(&e, kind)).with_context(|| format!("writing {}", plot.display()))?;
+pub fn run(args: EvalSpec) -> anyhow::Result<()> {
+    let done = eval(&args)?;
+    let (kind, e, plot) = (&done.kind, &done.evaluation, &done.plot);
     let s = &e.stats;
     if args.json {
         println!(

@@ -1,36 +1,18 @@
-//! One module per subcommand.
+//! One module per command outside the groups: each turns its parsed arguments into a
+//! workflow call and prints what came back.
 
-pub mod bench;
-pub mod bench_acq;
-pub mod bench_label;
-pub mod bench_live;
-pub mod bench_sim;
-pub mod bench_train;
-pub mod capture_setup;
 pub mod config;
 pub mod ctl;
 pub mod demo;
-pub mod demo_report;
-pub mod demo_take;
 pub mod eval;
 pub mod import;
 pub mod inspect;
 pub mod label;
-pub mod label_report;
-pub mod layout;
 pub mod mesh;
-pub mod pipeline;
-pub mod plot;
-pub mod quantile;
-pub mod reconstruction;
 pub mod record;
 pub mod replay;
 pub mod serve;
-pub mod sim;
-pub mod sim_args;
 pub mod simulate;
-pub mod status;
 pub mod stdout;
 pub mod study;
 pub mod train;
-pub mod view;

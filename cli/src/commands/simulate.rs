@@ -1,141 +1,31 @@
-//! `stretchcap simulate`: a complete simulated session (raw serial bytes, raw NatNet
-//! packets, truth, a C3D of the take), as fast as the machine allows.
+//! `stretchcap simulate`: a complete simulated session.
 
-use std::path::PathBuf;
+use stretchcap_workflows::simulate::{SimulateSpec, simulate};
 
-use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
-use std::sync::Arc;
-use stretchcap_actors::emulators::c3d_export::C3dTake;
-use stretchcap_actors::emulators::record::record_world;
-use stretchcap_sessions::{Anchors, FlushPolicy, Session};
-
-use stretchcap_actors::emulators::pace::Pace;
-use stretchcap_actors::graph::{AcquisitionGraph, GraphSpec};
-use stretchcap_actors::stages::replay_source::{ReplayStats, read_raw, replay_raw};
-use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_sim::WorldEvent;
-
-use crate::commands::sim_args::WorldArgs;
-
-/// Arguments of `simulate`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    #[command(flatten)]
-    world: WorldArgs,
-    /// The session directory to create.
-    #[arg(long)]
-    out: PathBuf,
-    /// Replace `--out` if it holds an earlier simulated session (never a recorded one).
-    #[arg(long)]
-    overwrite: bool,
-    /// Do not write the take as `mocap.c3d` in the session.
-    #[arg(long)]
-    no_c3d: bool,
-    /// Print the summary as JSON.
-    #[arg(long)]
-    json: bool,
-    /// No progress bar and no summary.
-    #[arg(long)]
-    quiet: bool,
-}
+use crate::progress::Bars;
 
 /// Runs `simulate`.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let built = args.world.build()?;
-    if args.overwrite && args.out.join("manifest.json").is_file() {
-        let manifest = stretchcap_sessions::Manifest::read(&args.out).context("reading the session to overwrite")?;
-        if manifest.config["kind"] != "simulation" {
-            bail!("{} holds a recorded session; --overwrite replaces only simulated ones", args.out.display());
-        }
-        std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
-    }
-    let policy = FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000 };
-    let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: built.params.start_ns };
-    let session = Session::create(&args.out, built.config_json(), anchors, policy)
-        .with_context(|| format!("creating session {}", args.out.display()))?;
-    let bar = if args.json || args.quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {percent}% ({elapsed} wall)")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_message(format!("simulating {}", built.name));
-    let world = built.world()?;
-    let (start, end) = (world.params().start_ns, world.end_ns());
-    let frames = (built.scenario.duration_s * built.scenario.spec.mocap.rate_hz) as usize;
-    if !args.no_c3d && frames > u16::MAX as usize {
-        bail!("a C3D file holds at most 65535 frames and this take has {frames}; pass --no-c3d");
-    }
-    let mut take = (!args.no_c3d).then(|| C3dTake::new(built.scenario.spec.mocap.rate_hz));
-    let summary = record_world(world, &session, "127.0.0.1:1511", |e| {
-        bar.set_position((e.host_time_ns().saturating_sub(start)) * 1000 / (end - start).max(1));
-        if let (Some(take), WorldEvent::Mocap(m)) = (take.as_mut(), e) {
-            let markers: Vec<(i32, [f64; 3])> = m.sample.observed.iter().map(|o| (o.track_id, o.position_mm)).collect();
-            take.push(&markers);
-        }
-    })
-    .context("recording the simulated take")?;
-    bar.finish_and_clear();
-    let c3d = match take {
-        Some(take) => {
-            let path = args.out.join("mocap.c3d");
-            take.write(&path).with_context(|| format!("writing {}", path.display()))?;
-            Some(path)
-        }
-        None => None,
-    };
-    let (replayed, stages) = derive(&session, &built).context("deriving cells and synchronized frames")?;
-    let status = serde_json::json!({ "simulation": summary, "c3d": c3d, "derived": replayed, "stages": stages });
-    session.close(status.clone()).context("closing the session")?;
+pub fn run(args: SimulateSpec) -> anyhow::Result<()> {
+    let done = simulate(&args, &Bars::new(args.json || args.quiet))?;
+    let s = &done.summary;
     if args.quiet {
         // Nothing to print.
     } else if args.json {
-        println!("{}", serde_json::to_string_pretty(&status)?);
+        println!("{}", serde_json::to_string_pretty(&done.status)?);
     } else {
         println!(
             "{}: {:.1} s simulated: {} board rounds, {} mocap frames, {} track ids ({} on markers), {} serial bytes",
             args.out.display(),
-            summary.seconds,
-            summary.rounds,
-            summary.mocap_frames,
-            summary.tracks,
-            summary.marker_tracks,
-            summary.serial_bytes
+            s.seconds,
+            s.rounds,
+            s.mocap_frames,
+            s.tracks,
+            s.marker_tracks,
+            s.serial_bytes
         );
-        if let Some(p) = c3d {
+        if let Some(p) = done.c3d {
             println!("C3D: {}", p.display());
         }
     }
     Ok(())
-}
-
-/// Runs the acquisition graph over the session's raw streams, as `replay` does, adding the
-/// derived streams (board readings, cells, mocap frames, clocks, synchronized frames) to
-/// the same session, so a simulated session holds what a recorded one does.
-fn derive(
-    session: &Arc<Session>,
-    built: &crate::commands::sim_args::BuiltWorld,
-) -> anyhow::Result<(ReplayStats, serde_json::Value)> {
-    let sensor = &built.scenario.spec.sensor;
-    let spec = GraphSpec {
-        record_raw: false,
-        labeler: None,
-        reconstruction: None,
-        warm_clocks: None,
-        ..GraphSpec::replay(
-            &built.layout,
-            built.params.board.ne555,
-            sensor.epsilon_r,
-            sensor.dielectric_mm,
-            built.params.natnet,
-        )
-    };
-    let (serial, datagrams) = read_raw(session.dir())?;
-    let config = Arc::new(stretchcap_config::SessionConfig::new("simulate", session.dir()));
-    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    Ok(rt.block_on(async {
-        let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), session, spec).await;
-        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
-        (stats, graph.shutdown().await)
-    }))
 }

@@ -20,7 +20,7 @@ pub const NAMES: [&str; 7] = ["balloon", "elbow", "wrist", "forearm", "biceps", 
 /// A shipped scenario's spec, layout and mesh.
 pub fn load(name: &str) -> (ScenarioSpec, Layout, SensorMesh) {
     let path = scenarios_dir().join(format!("{name}.toml"));
-    let spec: ScenarioSpec = stretchcap_config::load_toml(&path).unwrap();
+    let spec: ScenarioSpec = stretchcap_settings::load_toml(&path).unwrap();
     let layout_path = scenarios_dir().join(&spec.layout);
     let text = std::fs::read_to_string(&layout_path).unwrap();
     let layout = Layout::from_toml(&text, &layout_path.display().to_string()).unwrap();

@@ -1,0 +1,79 @@
+//! `stretchcap bench acquisition`: the highest sustained rate the acquisition graph
+//! records with zero loss, measured by replaying a simulated take at full speed (the graph
+//! blocks on full queues rather than dropping, and every raw row is checked to arrive).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use stretchcap_actors::Pace;
+use stretchcap_actors::{Spawner, SystemClock};
+use stretchcap_emulators::record::record_world;
+use stretchcap_emulators::shipped::load_scenario;
+use stretchcap_sessions::{Anchors, FlushPolicy, Session};
+use stretchcap_sim::{Scenario, World, WorldParams};
+use stretchcap_stages::graph::{AcquisitionGraph, GraphSpec};
+use stretchcap_stages::replay_source::{read_raw, replay_raw};
+use stretchcap_workflows::{Context, bail};
+
+/// Runs the benchmark on `seconds` of the `scenario` take.
+pub fn run(scenario: &str, seconds: f64, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+    let l = load_scenario(scenario, None)?;
+    let s = Scenario::new(l.spec.clone(), &l.layout, l.mesh.clone(), 1, seconds)?;
+    let dir = tempfile::tempdir()?;
+    let source = Session::create(
+        &dir.path().join("sim"),
+        serde_json::json!({}),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 1_000_000 },
+    )?;
+    let summary = record_world(World::new(s, &l.layout, WorldParams::default(), 1), &source, "127.0.0.1:1511", |_| {})?;
+    source.close(serde_json::json!({}))?;
+    let (serial, datagrams) = read_raw(source.dir())?;
+    let (chunks, packets) = (serial.len() as u64, datagrams.len() as u64);
+    let config = Arc::new(stretchcap_settings::SessionConfig::new("bench", dir.path()));
+    let recorded = Session::create(
+        &dir.path().join("out"),
+        serde_json::json!({}),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        stretchcap_actors::flush_policy(config.flush),
+    )?;
+    let sensor = &l.spec.sensor;
+    let params = WorldParams::default();
+    let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let t0 = Instant::now();
+    let stats = rt.block_on(async {
+        let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), &recorded, spec).await;
+        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+        let status = graph.shutdown().await;
+        (stats, status)
+    });
+    let wall = t0.elapsed().as_secs_f64();
+    recorded.close(stats.1).context("closing")?;
+    let inspect = stretchcap_sessions::inspect(recorded.dir())?;
+    let rows = |n: &str| inspect.streams.iter().find(|s| s.name == n).map_or(0, |s| s.rows);
+    if rows("raw_serial") != chunks || rows("raw_natnet") != packets || rows("mocap_frames") != packets {
+        bail!(
+            "data lost: {} of {chunks} chunks, {} of {packets} datagrams, {} mocap frames",
+            rows("raw_serial"),
+            rows("raw_natnet"),
+            rows("mocap_frames")
+        );
+    }
+    let (frames, rounds, readings) =
+        (rows("mocap_frames") as f64, rows("cell_frames") as f64, rows("board_readings") as f64);
+    row!(out, "| take | wall s | mocap frames/s | × 240 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
+    row!(out, "|---|---|---|---|---|---|---|---|");
+    row!(
+        out,
+        "| {scenario} {seconds:.0} s ({} rounds, {} frames) | {wall:.2} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | 0 |",
+        summary.rounds,
+        summary.mocap_frames,
+        frames / wall,
+        frames / wall / 240.0,
+        rounds / wall,
+        rounds / wall / 8.0,
+        readings / wall
+    );
+    Ok(())
+}

@@ -1,0 +1,150 @@
+//! `stretchcap bench train`: the paper-size MLP's training step (forward + backward, then
+//! the optimizer, timed apart; the fused Adam against candle-nn's AdamW), its epoch, and
+//! batch-1 inference latency, on a synthetic set of the paper's wrist size.
+
+use std::time::Instant;
+
+use candle_core::{Device, Tensor};
+use candle_nn::Optimizer;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use stretchcap_learn::mlp::{Adam, Mlp};
+use stretchcap_learn::{Dataset, MlpConfig, MlpTrainer};
+
+use stretchcap_workflows::quantile::quantile;
+
+/// Arguments of `bench train`.
+#[derive(Debug)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct Args {
+    /// Rows of the synthetic set (the paper's wrist: 8,800).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 8800))]
+    rows: usize,
+    /// Cells (inputs).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 92))]
+    cells: usize,
+    /// Markers (outputs / 3).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 21))]
+    markers: usize,
+    /// Hidden widths.
+    #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', default_value = "2048,2048,2048,1024"))]
+    hidden: Vec<usize>,
+    /// Timed training steps per measurement.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 10))]
+    steps: usize,
+    /// Timed batch-1 predictions.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 300))]
+    predictions: usize,
+}
+
+fn synthetic(rows: usize, cells: usize, markers: usize) -> stretchcap_workflows::Result<Dataset> {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut d = Dataset::new(cells, markers);
+    for r in 0..rows {
+        let c: Vec<f32> = (0..cells).map(|_| rng.random_range(20.0..40.0)).collect();
+        let m: Vec<[f32; 3]> = (0..markers).map(|k| [c[k % cells], c[(k + 1) % cells] * 2.0, 5.0]).collect();
+        d.push(0, r as u64, &c, &m, &vec![true; markers])?;
+    }
+    Ok(d)
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// Runs `bench train`.
+pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+    let config = MlpConfig { hidden: a.hidden.clone(), ..MlpConfig::default() };
+    let outputs = 3 * a.markers;
+    let params = config.parameters(a.cells, outputs);
+    row!(
+        out,
+        "MLP {} → {:?} → {outputs}: {params} parameters ({:.1} MB of f32), batch {}, {} threads",
+        a.cells,
+        a.hidden,
+        params as f64 * 4.0 / 1e6,
+        config.batch_size,
+        rayon::current_num_threads()
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let batch: Vec<f32> = (0..config.batch_size * a.cells).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let target: Vec<f32> = (0..config.batch_size * outputs).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let x = Tensor::from_slice(&batch, (config.batch_size, a.cells), &Device::Cpu)?;
+    let y = Tensor::from_slice(&target, (config.batch_size, outputs), &Device::Cpu)?;
+
+    // Forward + backward, then each optimizer, timed apart.
+    let net = Mlp::new(&config, a.cells, outputs)?;
+    let mut fused = Adam::new(net.trainable(), config.adam)?;
+    let mut candle = candle_nn::AdamW::new(
+        net.trainable(),
+        candle_nn::ParamsAdamW {
+            lr: config.adam.learning_rate,
+            weight_decay: config.adam.weight_decay,
+            ..Default::default()
+        },
+    )?;
+    let (mut fb, mut opt_fused, mut opt_candle) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..a.steps + 1 {
+        let t = Instant::now();
+        let loss = (net.forward(&x, true)? - &y)?.sqr()?.mean_all()?;
+        let grads = loss.backward()?;
+        let t_fb = t.elapsed();
+        let t = Instant::now();
+        fused.step(&grads)?;
+        let t_fused = t.elapsed();
+        let t = Instant::now();
+        candle.step(&grads)?;
+        let t_candle = t.elapsed();
+        if i > 0 {
+            fb.push(ms(t_fb));
+            opt_fused.push(ms(t_fused));
+            opt_candle.push(ms(t_candle));
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (f, o, c) = (mean(&fb), mean(&opt_fused), mean(&opt_candle));
+    row!(out, "forward + backward: {f:.1} ms per step");
+    row!(out, "fused Adam step:    {o:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * o / (f + o), f + o);
+    row!(out, "candle-nn AdamW:    {c:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * c / (f + c), f + c);
+
+    // A whole epoch through the trainer (batching, shuffling, validation of 15 %).
+    let data = synthetic(a.rows, a.cells, a.markers)?;
+    let (train, validation) = data.split_by_time(0.15)?;
+    let mut trainer = MlpTrainer::new(&train, &validation, MlpConfig { max_epochs: 1, ..config.clone() })?;
+    let t = Instant::now();
+    let r = trainer.run_epoch()?;
+    row!(
+        out,
+        "epoch: {:.1} s for {} training rows ({} steps) and {} validation rows",
+        t.elapsed().as_secs_f64(),
+        train.len(),
+        r.steps,
+        validation.len()
+    );
+
+    // Batch-1 inference in evaluation mode.
+    let model = trainer.finish()?;
+    let row = data.input(0).to_vec();
+    let mut lat = Vec::new();
+    for i in 0..a.predictions + 10 {
+        let t = Instant::now();
+        let p = model.predict(&row)?;
+        let d = ms(t.elapsed());
+        std::hint::black_box(p);
+        if i >= 10 {
+            lat.push(d);
+        }
+    }
+    lat.sort_by(f64::total_cmp);
+    let bytes = params as f64 * 4.0;
+    let med = quantile(&lat, 0.5);
+    row!(
+        out,
+        "batch-1 inference: median {med:.2} ms, p95 {:.2} ms, max {:.2} ms over {} calls ({:.1} GB/s of weights read at the median)",
+        quantile(&lat, 0.95),
+        lat.last().copied().unwrap_or(0.0),
+        lat.len(),
+        bytes / (med * 1e-3) / 1e9
+    );
+    Ok(())
+}

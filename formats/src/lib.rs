@@ -1,0 +1,12 @@
+//! Files from and for other tools, one module per format, no actors and no sessions: each
+//! reads a file into the stream rows stretchcap records, or writes rows as a file.
+//!
+//! * [`c3d`]: C3D files, read ([`c3d::read::import_c3d`]) and written ([`c3d::write::C3dTake`]);
+//! * [`motive_csv`]: OptiTrack Motive's CSV export, read.
+
+pub mod c3d;
+pub mod motive_csv;
+
+pub use c3d::read::{C3dImportError, ImportedTake, import_c3d};
+pub use c3d::write::{C3dExportError, C3dTake};
+pub use motive_csv::{MotiveCsvError, import_motive_csv, parse_motive_csv};

@@ -1,0 +1,66 @@
+//! C3D import on public sample files (c3d.org) and on our own export.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::path::Path;
+
+use stretchcap_formats::C3dTake as Export;
+use stretchcap_formats::import_c3d;
+
+fn data(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+#[test]
+fn integer_and_float_variants_of_the_same_sample_import_alike() {
+    let int = import_c3d(&data("sample_02_pc_int.c3d")).unwrap();
+    let real = import_c3d(&data("sample_02_pc_real.c3d")).unwrap();
+    assert!(int.frames.len() > 10 && int.rate_hz > 0.0);
+    assert_eq!(int.frames.len(), real.frames.len());
+    assert_eq!(int.track_labels, real.track_labels);
+    let mut worst: f32 = 0.0;
+    for (a, b) in int.frames.iter().zip(&real.frames) {
+        assert_eq!(a.markers.len(), b.markers.len());
+        for (m, n) in a.markers.iter().zip(&b.markers) {
+            worst = worst.max((m.x_mm - n.x_mm).abs()).max((m.y_mm - n.y_mm).abs()).max((m.z_mm - n.z_mm).abs());
+        }
+    }
+    // Integer C3D stores scaled 16-bit values: agreement to the scale step.
+    assert!(worst < 1.0, "int and real differ by {worst}");
+    let eb015 = import_c3d(&data("sample_01_Eb015pr.c3d")).unwrap();
+    assert!(
+        eb015.frames.len() > 100 && eb015.track_labels.len() >= 10,
+        "{} frames, {} tracks",
+        eb015.frames.len(),
+        eb015.track_labels.len()
+    );
+    // c3dio refuses a file without POINT:UNITS; the error names the file and the parameter.
+    let err = import_c3d(&data("sample_16_basketball.c3d")).unwrap_err().to_string();
+    assert!(err.contains("sample_16_basketball.c3d") && err.contains("UNITS"), "{err}");
+}
+
+#[test]
+fn our_export_reads_back_with_one_track_per_visible_run() {
+    let mut take = Export::new(120.0);
+    for f in 0..20 {
+        let mut m = vec![(7, [f as f64, 1.0, 2.0])];
+        if !(8..12).contains(&f) {
+            m.push((9, [0.0, f as f64, 5.0]));
+        }
+        take.push(&m);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.c3d");
+    take.write(&path).unwrap();
+    let back = import_c3d(&path).unwrap();
+    assert_eq!(back.frames.len(), 20);
+    assert!((back.rate_hz - 120.0).abs() < 1e-3);
+    let ids: std::collections::BTreeSet<i32> =
+        back.frames.iter().flat_map(|f| f.markers.iter().map(|m| m.track_id)).collect();
+    assert_eq!(ids.len(), 3, "the marker that vanished for 4 frames comes back as a new track");
+    assert_eq!(back.frames[3].markers.iter().find(|m| m.x_mm == 3.0).unwrap().y_mm, 1.0);
+    let not_c3d = dir.path().join("x.c3d");
+    std::fs::write(&not_c3d, b"not a c3d file").unwrap();
+    let err = import_c3d(&not_c3d).unwrap_err().to_string();
+    assert!(err.contains("x.c3d"), "{err}");
+}

@@ -1,0 +1,289 @@
+//! The control API in process: its routes are the OpenAPI document's, malformed requests
+//! (seeded random methods, paths, headers and bodies) get a clear JSON 4xx and never crash
+//! it, the token is checked, and the disk watch closes a session at the reserve.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use stretchcap_actors::SystemClock;
+use stretchcap_sensor::Layout;
+use stretchcap_settings::SessionConfig;
+use tower::ServiceExt;
+
+use super::*;
+use crate::disk::FreeSpace;
+use crate::service::ServiceSetup;
+use crate::watch_disk;
+use stretchcap_stages::lab::LabLayout;
+
+async fn service(out: &std::path::Path) -> Arc<Service> {
+    service_with(out, |_| {}).await
+}
+
+async fn service_with(out: &std::path::Path, change: impl FnOnce(&mut SessionConfig)) -> Arc<Service> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/paper-3x2.toml");
+    let toml = std::fs::read_to_string(&path).unwrap();
+    let layout = Layout::from_toml(&toml, "paper-3x2.toml").unwrap();
+    let mut config = SessionConfig::new("api", out);
+    config.serve.disk_reserve_mb = 10;
+    change(&mut config);
+    let setup = ServiceSetup {
+        config: Arc::new(config),
+        layout: LabLayout { layout, toml },
+        mocap: false,
+        clock: SystemClock::shared(),
+    };
+    Arc::new(Service::start(setup).await)
+}
+
+async fn call(
+    app: &Router,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: Vec<u8>,
+) -> (StatusCode, Vec<u8>) {
+    let mut req = Request::builder().method(method).uri(path);
+    for (k, v) in headers {
+        req = req.header(*k, *v);
+    }
+    let r = app.clone().oneshot(req.body(Body::from(body)).unwrap()).await.unwrap();
+    let status = r.status();
+    (status, axum::body::to_bytes(r.into_body(), usize::MAX).await.unwrap().to_vec())
+}
+
+fn json(bytes: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(bytes)))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_routes_are_those_of_the_openapi_document() {
+    let doc: serde_json::Value = serde_json::from_str(OPENAPI).unwrap();
+    let mut documented: Vec<(String, String)> = Vec::new();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for method in item.as_object().unwrap().keys() {
+            documented.push((method.clone(), path.clone()));
+        }
+    }
+    documented.sort();
+    let mut routes: Vec<(String, String)> = ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
+    routes.sort();
+    assert_eq!(documented, routes);
+    // And every documented route is served (not the 404 fallback).
+    let dir = tempfile::tempdir().unwrap();
+    let app = router(ApiState { service: service(dir.path()).await, token: None, mocap: false });
+    for (method, path) in ROUTES {
+        let path = path.replace("{id}", "current");
+        let (status, body) = call(&app, &method.to_uppercase(), &path, &[], Vec::new()).await;
+        let no_route = status == StatusCode::NOT_FOUND && String::from_utf8_lossy(&body).contains("no such endpoint");
+        assert!(!no_route, "{method} {path}: {status}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sessions_start_stop_annotate_and_list() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = router(ApiState { service: service(dir.path()).await, token: None, mocap: false });
+    let ct = [("content-type", "application/json")];
+    let (status, body) = call(&app, "POST", "/sessions", &ct, br#"{"subject": "P7", "name": "arm"}"#.to_vec()).await;
+    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&body));
+    let s = json(&body);
+    let id = s["id"].as_str().unwrap().to_string();
+    assert!(id.starts_with("arm-") && s["state"] == "recording", "{s}");
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::CONFLICT);
+    assert!(json(&body)["error"].as_str().unwrap().contains(&id));
+    let (status, body) = call(&app, "PATCH", "/sessions/current/annotations", &ct, br#"{"notes": "n"}"#.to_vec()).await;
+    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+    assert_eq!(json(&body)["annotations"], serde_json::json!({"subject": "P7", "notes": "n"}));
+    let (status, body) = call(&app, "POST", "/sessions/nope/stop", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::NOT_FOUND, "{}", String::from_utf8_lossy(&body));
+    let (status, body) = call(&app, "POST", &format!("/sessions/{id}/stop"), &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+    assert_eq!(json(&body)["state"], "closed");
+    let (_, body) = call(&app, "GET", "/sessions", &[], Vec::new()).await;
+    let list = json(&body);
+    assert_eq!(list.as_array().unwrap().len(), 1);
+    assert!(list[0]["rows"]["pipeline_events"].as_u64().unwrap() > 0, "{list}");
+    let (status, _) = call(&app, "POST", "/sessions/current/stop", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::CONFLICT);
+    let (status, body) = call(&app, "POST", "/sessions", &ct, br#"{"name": "../etc"}"#.to_vec()).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
+    assert!(json(&body)["error"].as_str().unwrap().contains("name"));
+    let (status, body) = call(&app, "POST", "/sessions", &ct, br#"{"subjekt": "P7"}"#.to_vec()).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
+    assert!(json(&body)["error"].as_str().unwrap().contains("subjekt"), "{}", String::from_utf8_lossy(&body));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_token_is_compared_and_required() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = router(ApiState { service: service(dir.path()).await, token: Some("tok-123".into()), mocap: false });
+    for auth in [None, Some("Bearer tok-12"), Some("Bearer tok-1234"), Some("tok-123"), Some("Basic dG9rLTEyMw==")] {
+        let headers: Vec<(&str, &str)> = auth.map(|a| ("authorization", a)).into_iter().collect();
+        let (status, body) = call(&app, "GET", "/sessions", &headers, Vec::new()).await;
+        assert_eq!(status, StatusCode::UNAUTHORIZED, "{auth:?}");
+        assert!(json(&body)["error"].as_str().unwrap().contains("bearer token"));
+    }
+    let (status, _) = call(&app, "GET", "/health", &[("authorization", "Bearer tok-123")], Vec::new()).await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+/// A random request: mostly near the real routes, with broken paths, headers and bodies.
+fn random_request(rng: &mut ChaCha8Rng) -> (String, String, Vec<(String, String)>, Vec<u8>) {
+    const METHODS: &[&str] = &["GET", "POST", "PATCH", "PUT", "DELETE", "HEAD", "OPTIONS"];
+    const PATHS: &[&str] = &[
+        "/sessions",
+        "/sessions/current",
+        "/sessions/current/stop",
+        "/sessions/current/annotations",
+        "/sessions/%2e%2e/stop",
+        "/sessions/../../etc/passwd",
+        "/sessions/a%00b",
+        "/sessions/%ZZ",
+        "/sessions//stop",
+        "/health",
+        "/metrics",
+        "/openapi.json",
+        "/",
+        "/sessions/current/annotations/x",
+    ];
+    const BODIES: &[&str] = &[
+        r#"{"subject": "P1"}"#,
+        r#"{"name": "ok-name", "notes": "n"}"#,
+        r#"{"name": 5}"#,
+        r#"{"notes": null}"#,
+        r#"[1, 2, 3]"#,
+        r#"{"subject": "P1""#,
+        "null",
+        r#""just a string""#,
+        r#"{"name": "a/b"}"#,
+    ];
+    let (method, mut path) = if rng.random_bool(0.7) {
+        // A real route, its id current, made up or broken.
+        let (m, p) = ROUTES[rng.random_range(0..ROUTES.len())];
+        let ids = ["current", "nope", "..", "%2F", "lab-1", "%00"];
+        (m.to_uppercase(), p.replace("{id}", ids[rng.random_range(0..ids.len())]))
+    } else {
+        (METHODS[rng.random_range(0..METHODS.len())].to_string(), PATHS[rng.random_range(0..PATHS.len())].to_string())
+    };
+    if rng.random_bool(0.2) {
+        let n = rng.random_range(1..300);
+        path.push_str(&"x".repeat(n));
+    }
+    let mut headers = Vec::new();
+    if rng.random_bool(0.7) {
+        let ct = ["application/json", "text/plain", "application/json; charset=utf-8", "", "application/jsonx"];
+        headers.push(("content-type".to_string(), ct[rng.random_range(0..ct.len())].to_string()));
+    }
+    let mut body = match rng.random_range(0..4) {
+        0 => Vec::new(),
+        1 => BODIES[rng.random_range(0..BODIES.len())].as_bytes().to_vec(),
+        2 => (0..rng.random_range(0..200)).map(|_| rng.random::<u8>()).collect(),
+        _ => {
+            // Deep nesting, huge strings.
+            if rng.random_bool(0.5) {
+                let d = rng.random_range(1..5000);
+                format!("{}{}", "[".repeat(d), "]".repeat(d)).into_bytes()
+            } else {
+                format!(r#"{{"notes": "{}"}}"#, "n".repeat(rng.random_range(1..100_000))).into_bytes()
+            }
+        }
+    };
+    if !body.is_empty() && rng.random_bool(0.3) {
+        let i = rng.random_range(0..body.len());
+        body[i] = rng.random();
+    }
+    (method, path, headers, body)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn malformed_requests_get_a_clear_4xx_and_never_break_the_service() {
+    let dir = tempfile::tempdir().unwrap();
+    let service = service(dir.path()).await;
+    let app = router(ApiState { service: service.clone(), token: None, mocap: false });
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut seen = std::collections::BTreeMap::new();
+    for _ in 0..1500 {
+        let (method, path, headers, body) = random_request(&mut rng);
+        let h: Vec<(&str, &str)> = headers.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let Ok(uri) = path.parse::<axum::http::Uri>() else { continue };
+        let (status, bytes) = call(&app, &method, &uri.to_string(), &h, body.clone()).await;
+        *seen.entry(status.as_u16()).or_insert(0) += 1;
+        assert!(
+            !status.is_server_error(),
+            "{method} {path} {headers:?} {:?}: {status}",
+            String::from_utf8_lossy(&body)
+        );
+        if status.is_client_error() && method != "HEAD" {
+            let v = json(&bytes);
+            assert!(v["error"].as_str().is_some_and(|e| !e.is_empty()), "{method} {path}: {v}");
+        }
+    }
+    eprintln!("statuses: {seen:?}");
+    assert!(seen.keys().filter(|s| (400..500).contains(*s)).count() >= 5, "{seen:?}");
+    // Still serving: stop whatever the fuzzing left recording, then a clean session.
+    let _ = service.stop_session(None, "test").await;
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&body));
+    let (status, _) = call(&app, "POST", "/sessions/current/stop", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn at_the_disk_reserve_the_session_is_closed_and_new_ones_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let service = service(dir.path()).await;
+    let app = router(ApiState { service: service.clone(), token: None, mocap: false });
+    let free = Arc::new(std::sync::atomic::AtomicU64::new(50_000_000));
+    let probe: FreeSpace = {
+        let free = free.clone();
+        Arc::new(move |_: &std::path::Path| Ok(free.load(std::sync::atomic::Ordering::Relaxed)))
+    };
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::CREATED);
+    let id = json(&body)["id"].as_str().unwrap().to_string();
+    watch_disk(&service, &probe).await;
+    assert!(service.live().is_some(), "50 MB free is above the 10 MB reserve");
+    free.store(5_000_000, std::sync::atomic::Ordering::Relaxed);
+    watch_disk(&service, &probe).await;
+    assert!(service.live().is_none(), "the session was not closed at the reserve");
+    let (_, body) = call(&app, "GET", &format!("/sessions/{id}"), &[], Vec::new()).await;
+    assert_eq!(json(&body)["state"], "closed");
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status.as_u16(), 507);
+    assert!(json(&body)["error"].as_str().unwrap().contains("reserve"), "{}", String::from_utf8_lossy(&body));
+    let (_, body) = call(&app, "GET", "/health", &[], Vec::new()).await;
+    assert!(json(&body)["refusing_sessions"].as_str().is_some());
+    let (_, body) = call(&app, "GET", "/metrics", &[], Vec::new()).await;
+    let text = String::from_utf8(body).unwrap();
+    assert!(text.contains("stretchcap_refusing_sessions 1\n"), "{text}");
+    assert!(text.contains("stretchcap_events_total{meter=\"service.disk_full\"} 1\n"), "{text}");
+    free.store(60_000_000, std::sync::atomic::Ordering::Relaxed);
+    watch_disk(&service, &probe).await;
+    let (status, _) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::CREATED);
+    let manifest = stretchcap_sessions::Manifest::read(&dir.path().join(&id)).unwrap();
+    let why = manifest.final_status.unwrap()["stopped_because"].as_str().unwrap().to_string();
+    assert!(why.contains("reserve"), "{why}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_start_that_fails_leaves_no_session_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-model");
+    let service = service_with(dir.path(), |c| c.serve.model = Some(missing.clone())).await;
+    let app = router(ApiState { service: service.clone(), token: None, mocap: false });
+    let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR);
+    let error = json(&body)["error"].as_str().unwrap().to_string();
+    assert!(error.contains("[serve] model") && error.contains("no-such-model"), "{error}");
+    assert!(service.live().is_none());
+    let (_, body) = call(&app, "GET", "/sessions", &[], Vec::new()).await;
+    assert_eq!(json(&body), serde_json::json!([]), "a failed start left a session behind");
+}

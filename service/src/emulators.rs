@@ -1,0 +1,138 @@
+//! `[emulators]`: the board and mocap emulators run by the service itself, each started
+//! again whenever its run ends or fails. They are the same functions `stretchcap sim board`
+//! and `sim mocap` run; the board writes to a new pty linked at `sources.board.port`, the
+//! mocap serves NatNet at `sources.mocap`'s server and command port. Each run writes its
+//! take description (world and wall-clock start) to `OUTPUT_DIR/emulators/`, so a recording
+//! can be checked against the simulator's truth.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use stretchcap_actors::Meters;
+use stretchcap_emulators::live::{BoardPort, BoundMocap, LiveOptions, MocapPorts, run_board};
+use stretchcap_emulators::world::{BuiltWorld, WorldSpec};
+use stretchcap_settings::{BoardSource, EmulatorsConfig, MocapSource, SessionConfig};
+use tokio::sync::watch;
+
+use crate::ServiceError;
+
+/// What the emulators run.
+#[derive(Debug, Clone)]
+pub struct EmulatorPlan {
+    /// The world both run.
+    pub world: WorldSpec,
+    /// Speed against real time.
+    pub speed: f64,
+    /// The board's pty link.
+    pub board_link: PathBuf,
+    /// The mocap's command and data sockets, if a mocap is configured.
+    pub mocap: Option<(SocketAddr, SocketAddr)>,
+    /// Where take descriptions go.
+    pub takes: PathBuf,
+}
+
+/// The plan `[emulators]` of `config` asks for.
+pub fn plan(config: &SessionConfig, e: &EmulatorsConfig) -> Result<EmulatorPlan, ServiceError> {
+    let Some(BoardSource::Serial { port, .. }) = &config.sources.board else {
+        return Err(ServiceError::Config("[emulators] needs [sources.board] kind = \"serial\"".into()));
+    };
+    let f = e.faults;
+    let world = WorldSpec {
+        seed: e.seed,
+        duration: Some(e.run_s),
+        corrupt: f.corrupt,
+        drop: f.drop,
+        udp_loss: f.udp_loss,
+        udp_duplicate: f.udp_duplicate,
+        udp_reorder: f.udp_reorder,
+        ..WorldSpec::shipped(&e.scenario)
+    };
+    // Checked now, so that a bad scenario fails the start instead of every run.
+    world.build().map_err(|e| ServiceError::Config(format!("[emulators]: {e}")))?;
+    let mocap = match &config.sources.mocap {
+        Some(MocapSource::Natnet { server, command_port, .. }) => {
+            let ip: std::net::IpAddr = server
+                .parse()
+                .map_err(|_| ServiceError::Config(format!("sources.mocap.server: {server:?} is not an IP address")))?;
+            Some((SocketAddr::new(ip, *command_port), SocketAddr::new(ip, e.mocap_data_port)))
+        }
+        _ => None,
+    };
+    Ok(EmulatorPlan {
+        world,
+        speed: e.speed,
+        board_link: PathBuf::from(port),
+        mocap,
+        takes: config.session.output_dir.join("emulators"),
+    })
+}
+
+/// One run of one emulator, to its end.
+async fn run_once(kind: &'static str, plan: &EmulatorPlan, built: &BuiltWorld, run: u64) -> Result<(), String> {
+    let options = LiveOptions { speed: plan.speed, take: Some(plan.takes.join(format!("{kind}-take-{run}.json"))) };
+    match (kind, plan.mocap) {
+        ("mocap", Some((command, data))) => {
+            let ports = MocapPorts { command, data, to: Vec::new(), multicast: None };
+            let bound = BoundMocap::bind(built, &ports).await.map_err(|e| e.to_string())?;
+            bound.run(built, &options).await.map(|_| ()).map_err(|e| e.to_string())
+        }
+        _ => {
+            let port = BoardPort::Pty { link: Some(plan.board_link.clone()) };
+            run_board(built, &port, &options, |_| {}).await.map(|_| ()).map_err(|e| e.to_string())
+        }
+    }
+}
+
+/// Keeps one emulator running until `stop`, counting `emulator.KIND.starts`, `.exits` and
+/// `.start_failures`.
+async fn keep(kind: &'static str, plan: EmulatorPlan, meters: Meters, mut stop: watch::Receiver<bool>) {
+    let mut run = 0;
+    loop {
+        run += 1;
+        let built = match plan.world.build() {
+            Ok(b) => b,
+            Err(e) => {
+                meters.add(&format!("emulator.{kind}.start_failures"), 1);
+                tracing::error!(emulator = kind, "cannot start: {e}");
+                tokio::select! {
+                    _ = tokio::time::sleep(Duration::from_millis(500)) => continue,
+                    _ = stop.changed() => return,
+                }
+            }
+        };
+        meters.add(&format!("emulator.{kind}.starts"), 1);
+        tokio::select! {
+            ended = run_once(kind, &plan, &built, run) => {
+                meters.add(&format!("emulator.{kind}.exits"), 1);
+                match ended {
+                    Ok(()) => tracing::warn!(emulator = kind, "emulator run ended; starting it again"),
+                    Err(e) => {
+                        tracing::error!(emulator = kind, "emulator failed: {e}; starting it again");
+                        tokio::select! {
+                            _ = tokio::time::sleep(Duration::from_millis(500)) => {}
+                            _ = stop.changed() => return,
+                        }
+                    }
+                }
+            }
+            _ = stop.changed() => return,
+        }
+    }
+}
+
+/// Runs the emulators until `stop`, restarting each one whose run ends.
+pub async fn keep_emulators(
+    plan: EmulatorPlan,
+    meters: Meters,
+    stop: watch::Receiver<bool>,
+) -> Result<(), ServiceError> {
+    std::fs::create_dir_all(&plan.takes)
+        .map_err(|source| ServiceError::Io { what: format!("creating {}", plan.takes.display()), source })?;
+    let board = tokio::spawn(keep("board", plan.clone(), meters.clone(), stop.clone()));
+    if plan.mocap.is_some() {
+        let _ = tokio::spawn(keep("mocap", plan, meters, stop)).await;
+    }
+    let _ = board.await;
+    Ok(())
+}

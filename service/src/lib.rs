@@ -1,0 +1,254 @@
+//! The long-running lab capture service behind `stretchcap serve`. The board's serial port
+//! and the NatNet client stay connected for the service's life; sessions are started,
+//! stopped, annotated and listed through the control API ([`api`]), whose client is
+//! `stretchcap ctl`. A disk watch closes the open session before the disk fills; `SIGTERM`
+//! closes it so that it opens without recovery.
+//!
+//! * [`service`]: the sessions, each a capture graph attached to the warm sources;
+//! * [`api`]: the axum control API and its OpenAPI document; [`report`]: `/health`, `/metrics`;
+//! * [`disk`]: the disk reserve; [`emulators`]: `[emulators]`; [`annotations`].
+
+pub mod annotations;
+pub mod api;
+pub mod disk;
+pub mod emulators;
+pub mod report;
+pub mod service;
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use stretchcap_actors::SystemClock;
+use stretchcap_stages::lab::{LabError, lab_layout, live_sources};
+use stretchcap_stages::natnet_source::run_natnet_source;
+use stretchcap_stages::serial_source::run_serial_source;
+use tokio::sync::watch;
+
+use crate::api::{ApiState, router};
+use crate::disk::{DiskVerdict, FreeSpace, judge, system_free_space, tree_bytes};
+use crate::service::{Service, ServiceSetup};
+
+/// Why the service could not start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// The lab config could not be read.
+    #[error(transparent)]
+    Settings(#[from] stretchcap_settings::ConfigError),
+    /// The lab config names no capture the service can run.
+    #[error(transparent)]
+    Lab(#[from] LabError),
+    /// A value of the lab config is unusable.
+    #[error("{0}")]
+    Config(String),
+    /// A file or socket operation failed.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// Why it failed.
+        source: std::io::Error,
+    },
+    /// A JSON file could not be read or written.
+    #[error("{what}: {source}")]
+    Json {
+        /// What was being done.
+        what: String,
+        /// Why it failed.
+        source: serde_json::Error,
+    },
+    /// A live source stopped with an error.
+    #[error("{0}")]
+    Source(String),
+}
+
+/// The bearer token: `[serve] token`, else the variable `[serve] token_env` names.
+fn token(config: &stretchcap_settings::SessionConfig) -> Option<String> {
+    config.serve.token.clone().or_else(|| std::env::var(&config.serve.token_env).ok()).filter(|t| !t.trim().is_empty())
+}
+
+/// Runs the capture service of the lab config `config_file` until `SIGTERM` or Ctrl-C,
+/// listening at `listen` (default: `[serve] listen`). The address it bound is printed on the
+/// first line of standard output, for scripts that asked for port 0.
+pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), ServiceError> {
+    let mut config = stretchcap_settings::load(config_file)?;
+    let out = config.session.output_dir.clone();
+    std::fs::create_dir_all(&out)
+        .map_err(|source| ServiceError::Io { what: format!("creating {}", out.display()), source })?;
+    config.session.output_dir = std::fs::canonicalize(&out)
+        .map_err(|source| ServiceError::Io { what: format!("resolving {}", out.display()), source })?;
+    let config = Arc::new(config);
+    let layout = lab_layout(&config, config_file)?;
+    let sources = live_sources(&config, config_file)?;
+    let listen =
+        match listen {
+            Some(a) => a,
+            None => config.serve.listen.parse().map_err(|_| {
+                ServiceError::Config(format!("serve.listen {:?} is not an address", config.serve.listen))
+            })?,
+        };
+    let token = token(&config);
+    if !listen.ip().is_loopback() && token.is_none() {
+        return Err(ServiceError::Config(format!(
+            "{}: listening on {listen}, beyond this machine, needs a bearer token: set [serve] token or the environment variable {}",
+            config_file.display(),
+            config.serve.token_env
+        )));
+    }
+    let emulators = match &config.emulators {
+        Some(e) => Some(emulators::plan(&config, e)?),
+        None => None,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|source| ServiceError::Io { what: "starting the runtime".into(), source })?;
+    rt.block_on(async move {
+        let clock = SystemClock::shared();
+        let mocap = sources.natnet.is_some();
+        let service = Arc::new(
+            Service::start(ServiceSetup { config: config.clone(), layout, mocap, clock: clock.clone() }).await,
+        );
+        let (stop_tx, stop_rx) = watch::channel(false);
+        let mut tasks = Vec::new();
+        if let Some(plan) = emulators {
+            tasks.push(tokio::spawn(emulators::keep_emulators(plan, service.meters().clone(), stop_rx.clone())));
+        }
+        let edges = service.source_edges();
+        tasks.push(tokio::spawn({
+            let (serial, stop) = (sources.serial.clone(), stop_rx.clone());
+            let (bytes, port, clock) = (edges.serial.clone(), edges.port.clone(), clock.clone());
+            async move {
+                run_serial_source(serial, bytes, port, clock, stop).await;
+                Ok(())
+            }
+        }));
+        if let Some(natnet) = sources.natnet.clone() {
+            let (d, s, clock, stop) = (edges.datagrams.clone(), edges.server.clone(), clock.clone(), stop_rx.clone());
+            tasks.push(tokio::spawn(async move {
+                run_natnet_source(natnet, d, s, clock, stop)
+                    .await
+                    .map_err(|e| ServiceError::Source(format!("the NatNet client: {e}")))
+            }));
+        }
+        let listener = tokio::net::TcpListener::bind(listen)
+            .await
+            .map_err(|source| ServiceError::Io { what: format!("listening on {listen}"), source })?;
+        let bound = listener
+            .local_addr()
+            .map_err(|source| ServiceError::Io { what: format!("listening on {listen}"), source })?;
+        println!("http://{bound}");
+        eprintln!(
+            "stretchcap serve: control API on http://{bound}{}; sessions into {}",
+            if token.is_some() { " (bearer token required)" } else { "" },
+            config.session.output_dir.display()
+        );
+        let state = ApiState { service: service.clone(), token: token.map(Arc::from), mocap };
+        let mut api_stop = stop_rx.clone();
+        let api = tokio::spawn(async move {
+            axum::serve(listener, router(state))
+                .with_graceful_shutdown(async move {
+                    let _ = api_stop.changed().await;
+                })
+                .await
+                .map_err(|source| ServiceError::Io { what: "the control API".into(), source })
+        });
+        let watch = tokio::spawn(watch_loop(service.clone(), system_free_space(), stop_rx.clone()));
+        let why = wait_for_signal().await;
+        eprintln!("stretchcap serve: {why}; closing the open session");
+        let _ = stop_tx.send(true);
+        let _ = watch.await;
+        let _ = api.await;
+        for t in tasks {
+            if let Ok(Err(e)) = t.await {
+                eprintln!("stretchcap serve: {e}");
+            }
+        }
+        match Arc::try_unwrap(service) {
+            Ok(s) => s.shutdown(&why).await,
+            Err(s) => {
+                // A request still holds the service: close the session through it.
+                let _ = s.stop_session(None, &why).await;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Waits for `SIGTERM` or Ctrl-C; returns which.
+async fn wait_for_signal() -> String {
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => "interrupted (Ctrl-C)".to_string(),
+        _ = async {
+            match term.as_mut() {
+                Some(t) => { t.recv().await; }
+                None => std::future::pending::<()>().await,
+            }
+        } => "terminated (SIGTERM)".to_string(),
+    }
+}
+
+/// Once a second: rates, the disk, the open session's size.
+async fn watch_loop(service: Arc<Service>, free_space: FreeSpace, mut stop: watch::Receiver<bool>) {
+    let mut tick = tokio::time::interval(Duration::from_secs(1));
+    let mut previous: Option<(u64, BTreeMap<String, f64>)> = None;
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {}
+            _ = stop.changed() => return,
+        }
+        let now = service.clock().now().0;
+        let counters = report::snapshot(&service).counters;
+        if let Some((t, before)) = &previous {
+            let dt = now.saturating_sub(*t) as f64 * 1e-9;
+            for (key, meter) in [("board", "board.rounds"), ("mocap", "mocap.frames"), ("synced", "sync.frames")] {
+                let d = counters.get(meter).copied().unwrap_or(0.0) - before.get(meter).copied().unwrap_or(0.0);
+                service.meters().set(&format!("service.rate.{key}_hz"), if dt > 0.0 { d.max(0.0) / dt } else { 0.0 });
+            }
+        }
+        previous = Some((now, counters));
+        watch_disk(&service, &free_space).await;
+    }
+}
+
+/// One look at the disk: records free space and the open session's size; below the reserve,
+/// closes the open session and refuses new ones until there is room again.
+pub async fn watch_disk(service: &Service, free_space: &FreeSpace) {
+    let reserve = service.config().serve.disk_reserve_mb.saturating_mul(1_000_000);
+    service.meters().set("service.disk.reserve_bytes", reserve as f64);
+    if let Some(live) = service.live() {
+        service.meters().set("service.recording.bytes", tree_bytes(&live.dir) as f64);
+    } else {
+        service.meters().set("service.recording.bytes", 0.0);
+    }
+    let free = match free_space(service.output_dir()) {
+        Ok(f) => f,
+        Err(e) => {
+            tracing::warn!("reading the free space of {}: {e}", service.output_dir().display());
+            return;
+        }
+    };
+    service.meters().set("service.disk.free_bytes", free as f64);
+    match judge(free, reserve) {
+        DiskVerdict::Full(reason) => {
+            if service.refusal().is_none() {
+                tracing::error!("{reason}");
+                service.meters().add("service.disk_full", 1);
+            }
+            service.set_refusal(Some(reason.clone()));
+            let recording = service.live().is_some();
+            if recording && let Err(e) = service.stop_session(None, &reason).await {
+                tracing::error!("closing the session at the disk reserve: {}", e.message);
+            }
+        }
+        DiskVerdict::Fine => {
+            if service.refusal().is_some() {
+                tracing::info!("the output disk has room again: accepting sessions");
+                service.set_refusal(None);
+            }
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! `[serve]` and `[emulators]`: the long-running lab capture service (`stretchcap serve`).
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// `[serve]`: where the control API listens, who may use it, and when the disk is full.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServeConfig {
+    /// The control API's address. Off loopback, a bearer token is required.
+    pub listen: String,
+    /// The bearer token (prefer `token_env`: a config file is often readable by others).
+    /// Never written into a session's manifest.
+    #[serde(skip_serializing)]
+    pub token: Option<String>,
+    /// The environment variable the token is read from when `token` is not set.
+    pub token_env: String,
+    /// Free space to keep on the output disk, MB: below it the open session is closed and
+    /// new ones are refused.
+    pub disk_reserve_mb: u64,
+    /// Reconstruct (and label, if `[label] online`) live with this model while recording.
+    pub model: Option<PathBuf>,
+    /// Serve the browser viewer here while a model is configured.
+    pub view: Option<String>,
+}
+
+impl Default for ServeConfig {
+    fn default() -> Self {
+        ServeConfig {
+            listen: "127.0.0.1:7878".into(),
+            token: None,
+            token_env: "STRETCHCAP_TOKEN".into(),
+            disk_reserve_mb: 1024,
+            model: None,
+            view: None,
+        }
+    }
+}
+
+/// `[emulators]`: the service starts the board and mocap emulators itself (and restarts
+/// them when they exit), so a lab can run without hardware. The board emulator keeps a
+/// symlink at `sources.board.port`; the mocap emulator answers on `sources.mocap`'s
+/// server and command port.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmulatorsConfig {
+    /// The simulated scenario (see `config/scenarios/`).
+    #[serde(default = "default_scenario")]
+    pub scenario: String,
+    /// The world's seed.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Speed against real time (10 gives ten times the paper's data rates).
+    #[serde(default = "default_speed")]
+    pub speed: f64,
+    /// Seconds of world each emulator run lasts before it is started again.
+    #[serde(default = "default_run_s")]
+    pub run_s: f64,
+    /// The mocap emulator's data port (it sends frames from here).
+    #[serde(default = "default_mocap_data_port")]
+    pub mocap_data_port: u16,
+    /// Faults of the emulated devices, as probabilities per serial byte or NatNet packet.
+    #[serde(default)]
+    pub faults: EmulatorFaults,
+}
+
+/// `[emulators.faults]`: the same faults as `stretchcap simulate`'s switches.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EmulatorFaults {
+    /// Probability that a serial byte is corrupted.
+    pub corrupt: f64,
+    /// Probability that a serial byte is dropped.
+    pub drop: f64,
+    /// Probability that a NatNet packet is lost.
+    pub udp_loss: f64,
+    /// Probability that a NatNet packet arrives twice.
+    pub udp_duplicate: f64,
+    /// Probability that a NatNet packet arrives after the next one.
+    pub udp_reorder: f64,
+}
+
+fn default_scenario() -> String {
+    "wrist".into()
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_speed() -> f64 {
+    1.0
+}
+fn default_run_s() -> f64 {
+    86_400.0
+}
+fn default_mocap_data_port() -> u16 {
+    1509
+}

@@ -1,0 +1,287 @@
+//! The acquisition graph: board stage, mocap-ingest stage and synchronizer (and, if asked,
+//! the online labeler) with a recorder for every stream they make, wired through typed
+//! edges. Live sources (serial port, NatNet
+//! client) and replay sources feed the same inputs.
+
+use std::sync::Arc;
+
+use kameo::actor::ActorRef;
+use stretchcap_label::online::OnlineParams;
+use stretchcap_label::{Corrections, LabelParams, MarkerModel};
+use stretchcap_protocol::natnet::{self, NatNetVersion};
+use stretchcap_schemas::streams::{
+    BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, ModelPrediction, RawDatagram,
+    RawSerialChunk, ReconstructedMesh, ReconstructionLatency, SyncedFrame,
+};
+use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
+use stretchcap_sensor::{Layout, Readout};
+use stretchcap_sessions::Session;
+
+use crate::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBytes};
+use crate::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
+use crate::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
+use crate::reconstructor::{ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage};
+use crate::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WarmClocks};
+use stretchcap_actors::{Edge, Rows, Spawner};
+
+/// What the graph needs to know about the sensor and the mocap.
+#[derive(Clone, Debug)]
+pub struct GraphSpec {
+    /// The layout's readout.
+    pub readout: Readout,
+    /// The board's NE555 resistors.
+    pub ne555: Ne555,
+    /// Each cell's rest capacitance, pF (for the area-ratio column).
+    pub rest_pf: Vec<f64>,
+    /// Whether a mocap feeds the graph.
+    pub mocap: bool,
+    /// The NatNet version until the server announces one.
+    pub natnet: NatNetVersion,
+    /// The mocap's host-tick frequency until the server announces one, Hz.
+    pub clock_frequency: u64,
+    /// How long the board may run past a round before it is emitted without a stalled
+    /// mocap, ns (`u64::MAX` in a replay, whose end flushes everything).
+    pub sync_wait_ns: u64,
+    /// How far the mocap's arrivals must pass a round's arrival before it is emitted, ns.
+    pub sync_margin_ns: u64,
+    /// Whether to record the raw streams (not when they are in the session already).
+    pub record_raw: bool,
+    /// Label the mocap's tracks online, and every synchronized round with them.
+    pub labeler: Option<OnlineLabeling>,
+    /// Reconstruct every cell frame into a dense mesh.
+    pub reconstruction: Option<LiveReconstruction>,
+    /// Clock fits carried from session to session (the capture service).
+    pub warm_clocks: Option<WarmClocks>,
+}
+
+/// The live reconstructor of a graph.
+#[derive(Clone, Debug)]
+pub struct LiveReconstruction {
+    /// Sensor and model.
+    pub model: ReconstructionModel,
+    /// Rounds arrive now (latency from their arrival), not from a replay.
+    pub live: bool,
+    /// Further receivers of its rows (besides the recorders), e.g. a viewer.
+    pub watchers: ReconstructorOutputs,
+    /// Further receivers of the board's cell frames, e.g. a viewer.
+    pub cell_watchers: Vec<Edge<Rows<CellFrame>>>,
+    /// Further receivers of the online labeler's rounds (with mocap), e.g. a viewer.
+    pub labeled_watchers: Vec<Edge<Rows<LabeledFrame>>>,
+}
+
+/// The online labeler of a live graph.
+#[derive(Clone, Debug)]
+pub struct OnlineLabeling {
+    /// The sensor.
+    pub model: MarkerModel,
+    /// The labeler's rules.
+    pub params: LabelParams,
+    /// How long it watches new tracks.
+    pub online: OnlineParams,
+    /// Fill missing markers of a round from the proxy.
+    pub fill: bool,
+}
+
+impl GraphSpec {
+    /// The graph for a recorded or simulated take of `layout` (ε_r and dielectric thickness
+    /// give the rest capacitances), as `replay` runs it: a mocap, raw streams recorded,
+    /// never giving up on a stalled mocap (the take's end flushes every round).
+    pub fn replay(
+        layout: &Layout,
+        ne555: Ne555,
+        epsilon_r: f64,
+        dielectric_mm: f64,
+        natnet: NatNetVersion,
+    ) -> GraphSpec {
+        GraphSpec {
+            readout: Readout::for_layout(layout),
+            ne555,
+            rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, epsilon_r, dielectric_mm)).collect(),
+            mocap: true,
+            natnet,
+            clock_frequency: natnet::DEFAULT_CLOCK_FREQUENCY_HZ,
+            sync_wait_ns: u64::MAX,
+            sync_margin_ns: 100_000_000,
+            record_raw: true,
+            labeler: None,
+            reconstruction: None,
+            warm_clocks: None,
+        }
+    }
+}
+
+/// The running graph.
+pub struct AcquisitionGraph {
+    spawner: Spawner,
+    board: ActorRef<BoardStage>,
+    mocap: Option<ActorRef<MocapStage>>,
+}
+
+impl AcquisitionGraph {
+    /// Spawns the graph under `spawner`, recording into `session`.
+    pub async fn spawn(spawner: Spawner, session: &Arc<Session>, spec: GraphSpec) -> AcquisitionGraph {
+        spawner.record_events(session).await;
+        let labeler = match &spec.labeler {
+            Some(l) => {
+                let assignments = spawner.recorder::<LabelAssignment>(session).await;
+                let frames = spawner.recorder::<LabeledFrame>(session).await;
+                let args = LabelerArgs {
+                    stage: spawner.stage_context("labeler"),
+                    model: l.model.clone(),
+                    params: l.params,
+                    corrections: Corrections::default(),
+                    fill: l.fill,
+                    out: LabelerOutputs {
+                        assignments: spawner.edge("labeler->label_assignments", "recorder", &assignments),
+                        frames: spawner.edge("labeler->labeled_frames", "recorder", &frames),
+                        watchers: spec.reconstruction.iter().flat_map(|r| r.labeled_watchers.iter().cloned()).collect(),
+                    },
+                    online: Some(l.online),
+                };
+                Some(spawner.supervise::<LabelerStage>("labeler", args).await)
+            }
+            None => None,
+        };
+        let synced = spawner.recorder::<SyncedFrame>(session).await;
+        let clocks = spawner.recorder::<ClockEstimate>(session).await;
+        let sync = spawner
+            .supervise::<Synchronizer>(
+                "synchronizer",
+                SynchronizerArgs {
+                    stage: spawner.stage_context("synchronizer"),
+                    wait_ns: spec.sync_wait_ns,
+                    margin_ns: spec.sync_margin_ns,
+                    expect_mocap: spec.mocap,
+                    warm: spec.warm_clocks.clone(),
+                    out: SyncOutputs {
+                        synced: std::iter::once(spawner.edge("synchronizer->synced_frames", "recorder", &synced))
+                            .chain(labeler.iter().map(|l| spawner.edge("synchronizer->labeler", "labeler", l)))
+                            .collect(),
+                        clocks: spawner.edge("synchronizer->clock_estimates", "recorder", &clocks),
+                    },
+                },
+            )
+            .await;
+        let mocap = if spec.mocap {
+            let raw = if spec.record_raw {
+                let rec = spawner.recorder::<RawDatagram>(session).await;
+                Some(spawner.edge("mocap-ingest->raw_natnet", "recorder", &rec))
+            } else {
+                None
+            };
+            let frames = spawner.recorder::<MocapFrame>(session).await;
+            Some(
+                spawner
+                    .supervise::<MocapStage>(
+                        "mocap-ingest",
+                        MocapStageArgs {
+                            stage: spawner.stage_context("mocap-ingest"),
+                            version: spec.natnet,
+                            clock_frequency: spec.clock_frequency,
+                            out: MocapOutputs {
+                                raw,
+                                frames: [
+                                    spawner.edge("mocap-ingest->mocap_frames", "recorder", &frames),
+                                    spawner.edge("mocap-ingest->synchronizer", "synchronizer", &sync),
+                                ]
+                                .into_iter()
+                                .chain(labeler.iter().map(|l| spawner.edge("mocap-ingest->labeler", "labeler", l)))
+                                .collect(),
+                            },
+                        },
+                    )
+                    .await,
+            )
+        } else {
+            None
+        };
+        let raw = if spec.record_raw {
+            let rec = spawner.recorder::<RawSerialChunk>(session).await;
+            Some(spawner.edge("board->raw_serial", "recorder", &rec))
+        } else {
+            None
+        };
+        let reconstructor = match &spec.reconstruction {
+            Some(r) => {
+                let predictions = spawner.recorder::<ModelPrediction>(session).await;
+                let meshes = spawner.recorder::<ReconstructedMesh>(session).await;
+                let latency = spawner.recorder::<ReconstructionLatency>(session).await;
+                let mut out = ReconstructorOutputs {
+                    predictions: vec![spawner.edge("reconstructor->model_predictions", "recorder", &predictions)],
+                    meshes: vec![spawner.edge("reconstructor->reconstructed_meshes", "recorder", &meshes)],
+                    latency: vec![spawner.edge("reconstructor->reconstruction_latency", "recorder", &latency)],
+                };
+                out.predictions.extend(r.watchers.predictions.iter().cloned());
+                out.meshes.extend(r.watchers.meshes.iter().cloned());
+                out.latency.extend(r.watchers.latency.iter().cloned());
+                let args = ReconstructorArgs {
+                    stage: spawner.stage_context("reconstructor"),
+                    model: r.model.clone(),
+                    live: r.live,
+                    out,
+                };
+                Some(spawner.supervise::<ReconstructorStage>("reconstructor", args).await)
+            }
+            None => None,
+        };
+        let readings = spawner.recorder::<BoardReading>(session).await;
+        let cells = spawner.recorder::<CellFrame>(session).await;
+        let board = spawner
+            .supervise::<BoardStage>(
+                "board",
+                BoardStageArgs {
+                    stage: spawner.stage_context("board"),
+                    readout: spec.readout,
+                    ne555: spec.ne555,
+                    rest_pf: spec.rest_pf,
+                    out: BoardOutputs {
+                        raw,
+                        readings: vec![
+                            spawner.edge("board->board_readings", "recorder", &readings),
+                            spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
+                        ],
+                        cells: [
+                            spawner.edge("board->cell_frames", "recorder", &cells),
+                            spawner.edge("board->synchronizer", "synchronizer", &sync),
+                        ]
+                        .into_iter()
+                        .chain(reconstructor.iter().map(|r| spawner.edge("board->reconstructor", "reconstructor", r)))
+                        .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
+                        .collect(),
+                    },
+                },
+            )
+            .await;
+        AcquisitionGraph { spawner, board, mocap }
+    }
+
+    /// The spawner (for events and stage status).
+    pub fn spawner(&self) -> &Spawner {
+        &self.spawner
+    }
+
+    /// Where the board's bytes go.
+    pub fn serial_input(&self) -> Edge<SerialBytes> {
+        self.spawner.edge("source->board", "board", &self.board)
+    }
+
+    /// Where the serial port's state changes go.
+    pub fn port_events(&self) -> Edge<PortEvent> {
+        self.spawner.edge("source->board.port", "board", &self.board)
+    }
+
+    /// Where the mocap's datagrams go, if the graph has a mocap.
+    pub fn datagram_input(&self) -> Option<Edge<Datagram>> {
+        self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest", "mocap-ingest", m))
+    }
+
+    /// Where the mocap server's announcement goes, if the graph has a mocap.
+    pub fn server_input(&self) -> Option<Edge<ServerAnnounced>> {
+        self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest.server", "mocap-ingest", m))
+    }
+
+    /// Drains every stage and recorder; returns the final status for the manifest.
+    pub async fn shutdown(self) -> serde_json::Value {
+        self.spawner.shutdown().await
+    }
+}

@@ -1,0 +1,126 @@
+//! A NatNet client: sends NAT_CONNECT to the server's command port until SERVERINFO comes
+//! back, then receives frames on its data socket (the server learns the socket from a
+//! keep-alive, re-sent every second) and feeds them to the mocap stage.
+//!
+//! The data socket asks for a 4 MiB receive buffer (about a second of frames at 10 times
+//! the paper's 240 Hz): with the kernel's default of 208 KiB, a stage that waits for a
+//! moment (a segment being compacted) let the kernel drop datagrams unseen. Linux grants at
+//! most `net.core.rmem_max`; the size granted is reported by [`bind_data_socket`].
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use stretchcap_protocol::natnet::{self, NatNetVersion, Packet};
+use stretchcap_schemas::SharedClock;
+use tokio::net::UdpSocket;
+use tokio::sync::watch;
+
+use crate::mocap::{Datagram, ServerAnnounced};
+use stretchcap_actors::Edge;
+
+/// Where the client connects.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NatNetSourceConfig {
+    /// The server's command socket.
+    pub server_command: SocketAddr,
+    /// Where to bind the client's data socket.
+    pub bind: SocketAddr,
+    /// The version to announce in NAT_CONNECT.
+    pub version: NatNetVersion,
+    /// After this long without a datagram from a connected server, connect again (a
+    /// restarted server has forgotten its clients).
+    pub silence: Duration,
+}
+
+impl NatNetSourceConfig {
+    /// The client of the server whose command socket is `server_command`, bound at `bind`,
+    /// reconnecting after 2 s of silence.
+    pub fn new(server_command: SocketAddr, bind: SocketAddr, version: NatNetVersion) -> Self {
+        NatNetSourceConfig { server_command, bind, version, silence: Duration::from_secs(2) }
+    }
+}
+
+/// The receive buffer asked for on the data socket, bytes.
+pub const RECEIVE_BUFFER: usize = 4 << 20;
+
+/// Binds the client's data socket at `addr` with a [`RECEIVE_BUFFER`] receive buffer (or as
+/// much as the system grants); returns it and the size granted.
+pub fn bind_data_socket(addr: SocketAddr) -> std::io::Result<(UdpSocket, usize)> {
+    let socket =
+        socket2::Socket::new(socket2::Domain::for_address(addr), socket2::Type::DGRAM, Some(socket2::Protocol::UDP))?;
+    // Not granted in full is not an error: the size is reported.
+    let _ = socket.set_recv_buffer_size(RECEIVE_BUFFER);
+    socket.set_nonblocking(true)?;
+    socket.bind(&addr.into())?;
+    let granted = socket.recv_buffer_size().unwrap_or(0);
+    Ok((UdpSocket::from_std(socket.into())?, granted))
+}
+
+/// Runs the client until `stop` turns true.
+pub async fn run_natnet_source(
+    config: NatNetSourceConfig,
+    datagrams: Edge<Datagram>,
+    announced: Edge<ServerAnnounced>,
+    clock: SharedClock,
+    mut stop: watch::Receiver<bool>,
+) -> std::io::Result<()> {
+    let (socket, granted) = bind_data_socket(config.bind)?;
+    if granted < RECEIVE_BUFFER {
+        tracing::warn!(
+            "NatNet data socket: receive buffer {granted} bytes granted of {RECEIVE_BUFFER} asked; raise net.core.rmem_max so a busy moment does not drop frames"
+        );
+    }
+    let connect = natnet::encode_connect("stretchcap", [config.version.major, config.version.minor, 0, 0]);
+    let keepalive_msg = natnet::encode_keepalive();
+    let mut buf = vec![0u8; 65_536];
+    let mut server_data: Option<SocketAddr> = None;
+    // Delay, not tokio's default burst: the retry timer is idle while connected, and after
+    // minutes of that a burst would send one NAT_CONNECT per missed tick at once (each
+    // answered, each announced again: 338 in one soak session).
+    let mut retry = tokio::time::interval(Duration::from_millis(500));
+    retry.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut keepalive = tokio::time::interval(Duration::from_secs(1));
+    keepalive.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut last_data_ns = clock.now().0;
+    let silence_ns = u64::try_from(config.silence.as_nanos()).unwrap_or(u64::MAX);
+    loop {
+        tokio::select! {
+            _ = stop.changed() => return Ok(()),
+            _ = retry.tick(), if server_data.is_none() => {
+                socket.send_to(&connect, config.server_command).await?;
+            }
+            _ = keepalive.tick(), if server_data.is_some() => {
+                if clock.now().0.saturating_sub(last_data_ns) > silence_ns {
+                    // The server went quiet: it may have restarted. Connect again.
+                    server_data = None;
+                    continue;
+                }
+                if let Some(to) = server_data {
+                    let _ = socket.send_to(&keepalive_msg, to).await;
+                }
+            }
+            r = socket.recv_from(&mut buf) => {
+                // An ICMP error from a server not yet up must not end the client.
+                let Ok((n, from)) = r else { continue };
+                let now = clock.now();
+                last_data_ns = now.0;
+                if from == config.server_command {
+                    if let Ok(Packet::ServerInfo(info)) = natnet::decode_packet(&buf[..n], config.version) {
+                        let data = SocketAddr::new(from.ip(), info.data_port);
+                        let fresh = server_data.replace(data).is_none();
+                        let _ = socket.send_to(&keepalive_msg, data).await;
+                        // A late answer to an earlier NAT_CONNECT is no new connection.
+                        if fresh {
+                            let _ = announced.send(ServerAnnounced(info)).await;
+                        }
+                    }
+                    continue;
+                }
+                let msg = Datagram { host_time_ns: now, source: from.to_string(), bytes: buf[..n].to_vec() };
+                if datagrams.send(msg).await.is_err() {
+                    return Ok(());
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! Reads a serial port and feeds the board stage; on unplug it keeps trying to reopen the
+//! port with exponential backoff (50 ms doubling to 1 s), and tells the stage when the port
+//! was lost and when it came back.
+
+use std::time::Duration;
+
+use stretchcap_schemas::SharedClock;
+use tokio::io::AsyncReadExt;
+use tokio::sync::watch;
+use tokio_serial::SerialPortBuilderExt;
+
+use crate::board::{PortEvent, SerialBytes};
+use stretchcap_actors::Edge;
+
+/// What the source reads from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SerialSourceConfig {
+    /// The device path.
+    pub path: String,
+    /// Baud rate.
+    pub baud: u32,
+    /// First retry delay after a failure.
+    pub retry_start: Duration,
+    /// Longest retry delay.
+    pub retry_max: Duration,
+}
+
+impl SerialSourceConfig {
+    /// A source for `path` at `baud` with the default backoff.
+    pub fn new(path: &str, baud: u32) -> Self {
+        SerialSourceConfig {
+            path: path.into(),
+            baud,
+            retry_start: Duration::from_millis(50),
+            retry_max: Duration::from_secs(1),
+        }
+    }
+}
+
+/// Reads `config.path` until `stop` turns true, sending bytes and port events to the stage.
+pub async fn run_serial_source(
+    config: SerialSourceConfig,
+    bytes: Edge<SerialBytes>,
+    events: Edge<PortEvent>,
+    clock: SharedClock,
+    mut stop: watch::Receiver<bool>,
+) {
+    let mut lost_at: Option<u64> = None;
+    let mut delay = config.retry_start;
+    let mut buf = vec![0u8; 4096];
+    while !*stop.borrow() {
+        let port = tokio_serial::new(&config.path, config.baud).open_native_async();
+        let mut port = match port {
+            Ok(p) => p,
+            Err(e) => {
+                if lost_at.is_none() {
+                    let now = clock.now();
+                    lost_at = Some(now.0);
+                    let _ = events
+                        .send(PortEvent::Lost { host_time_ns: now, reason: format!("{}: {e}", config.path) })
+                        .await;
+                }
+                tokio::select! {
+                    () = tokio::time::sleep(delay) => {}
+                    _ = stop.changed() => {}
+                }
+                delay = (delay * 2).min(config.retry_max);
+                continue;
+            }
+        };
+        let now = clock.now();
+        let _ = events
+            .send(PortEvent::Opened { host_time_ns: now, after_gap_ns: lost_at.map(|t| now.0.saturating_sub(t)) })
+            .await;
+        delay = config.retry_start;
+        loop {
+            let read = tokio::select! {
+                r = port.read(&mut buf) => r,
+                _ = stop.changed() => return,
+            };
+            match read {
+                Ok(n) if n > 0 => {
+                    let msg = SerialBytes { host_time_ns: clock.now(), bytes: buf[..n].to_vec() };
+                    if bytes.send(msg).await.is_err() {
+                        return;
+                    }
+                }
+                other => {
+                    let reason = match other {
+                        Ok(_) => "end of stream".to_string(),
+                        Err(e) => e.to_string(),
+                    };
+                    let now = clock.now();
+                    lost_at = Some(now.0);
+                    let _ = events
+                        .send(PortEvent::Lost { host_time_ns: now, reason: format!("{}: {reason}", config.path) })
+                        .await;
+                    break;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! The reconstructor stage with timed inputs on a manual clock: latency from each round's
+//! arrival, a malformed round refused as a counted error without losing the others, and a
+//! board reset starting the warm start over.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::sync::Arc;
+
+use stretchcap_actors::{Drain, ManualClock, Rows, Spawner};
+use stretchcap_learn::{Dataset, LinearRegression, Regressor};
+use stretchcap_reconstruct::ReconstructParams;
+use stretchcap_schemas::streams::{
+    CellFrame, EventKind, ModelPrediction, PipelineEvent, ReconstructedMesh, ReconstructionLatency,
+};
+use stretchcap_schemas::{DeviceTimeUs, HostTimeNs, WallTimeNs};
+use stretchcap_sensor::Layout;
+use stretchcap_sessions::{Anchors, Session, StreamReader};
+use stretchcap_stages::label_take::marker_model;
+use stretchcap_stages::reconstructor::{
+    ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage,
+};
+
+const CELLS: usize = 92;
+
+/// The shift a round's first three cells ask for: `(c0 − 1, c1 − 1, c2 − 1) · 10 mm`.
+fn shift(cells: &[f64]) -> [f64; 3] {
+    [10.0 * (cells[0] - 1.0), 10.0 * (cells[1] - 1.0), 10.0 * (cells[2] - 1.0)]
+}
+
+fn frame(epoch: u32, seq: u64, host_ms: u64, first: [f64; 3], cells: usize) -> CellFrame {
+    let mut cells_pf = vec![1.0; cells];
+    cells_pf[..3].copy_from_slice(&first);
+    CellFrame {
+        board_epoch: epoch,
+        round_seq: seq,
+        device_time_us: DeviceTimeUs(host_ms * 1000),
+        host_time_ns: HostTimeNs(host_ms * 1_000_000),
+        complete: true,
+        missing_rows: 0,
+        area_ratio: cells_pf.iter().map(|c: &f64| c.sqrt()).collect(),
+        cells_pf,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_error() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/prototype-92.toml");
+    let layout = Layout::from_toml(&std::fs::read_to_string(&root).unwrap(), "prototype-92").unwrap();
+    let markers = marker_model(&layout, None).unwrap();
+    let rest: Vec<[f64; 3]> = markers.marker_vertices.iter().map(|&v| markers.mesh.vertices[v as usize]).collect();
+
+    // A linear model whose markers are the rest markers shifted by the first three cells.
+    let mut set = Dataset::new(CELLS, rest.len());
+    for r in 0..300u64 {
+        let mut cells = vec![1.0f32; CELLS];
+        for (k, c) in cells.iter_mut().enumerate() {
+            // Independent pseudo-random cells in 0.8..1.2 (a full-rank design).
+            let h = (r * 92 + k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            *c = 0.8 + 0.4 * (h % 10_000) as f32 / 10_000.0;
+        }
+        let s = shift(&cells.iter().map(|&c| f64::from(c)).collect::<Vec<_>>());
+        let targets: Vec<[f32; 3]> =
+            rest.iter().map(|p| [(p[0] + s[0]) as f32, (p[1] + s[1]) as f32, (p[2] + s[2]) as f32]).collect();
+        set.push(0, r, &cells, &targets, &vec![true; rest.len()]).unwrap();
+    }
+    let regressor = Arc::new(Regressor::Linear(LinearRegression::fit(&set, 1e-9).unwrap()));
+    let model = ReconstructionModel {
+        regressor,
+        mesh: Arc::new(markers.mesh.clone()),
+        marker_vertices: markers.marker_vertices.clone(),
+        params: ReconstructParams::default(),
+    };
+
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
+    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
+    let dir = tmp.path().join("s");
+    let session = Session::create(
+        &dir,
+        cfg.to_json(),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        stretchcap_actors::flush_policy(cfg.flush),
+    )
+    .unwrap();
+    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
+    let spawner = Spawner::new(cfg, clock.shared());
+    spawner.record_events(&session).await;
+    let predictions = spawner.recorder::<ModelPrediction>(&session).await;
+    let meshes = spawner.recorder::<ReconstructedMesh>(&session).await;
+    let latency = spawner.recorder::<ReconstructionLatency>(&session).await;
+    let args = ReconstructorArgs {
+        stage: spawner.stage_context("reconstructor"),
+        model,
+        live: true,
+        out: ReconstructorOutputs {
+            predictions: vec![spawner.edge("r->p", "recorder", &predictions)],
+            meshes: vec![spawner.edge("r->m", "recorder", &meshes)],
+            latency: vec![spawner.edge("r->l", "recorder", &latency)],
+        },
+    };
+    let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
+
+    // Each round is taken up 40 ms after it arrived (the clock stands still while it works).
+    let rounds = [
+        frame(0, 1, 1000, [1.0, 1.0, 1.0], CELLS),
+        frame(0, 2, 1125, [1.5, 1.0, 0.8], CELLS),
+        frame(0, 3, 1250, [1.5, 1.0, 0.8], CELLS - 1),
+        frame(1, 0, 1375, [0.7, 1.2, 1.1], CELLS),
+    ];
+    for r in &rounds {
+        clock.set(HostTimeNs(r.host_time_ns.0 + 40_000_000));
+        stage.tell(Rows(vec![r.clone()])).await.unwrap();
+        stage.ask(Drain).await.unwrap();
+    }
+    spawner.shutdown().await;
+    session.close(serde_json::json!({})).unwrap();
+    drop(session);
+
+    let meshes = StreamReader::<ReconstructedMesh>::open(&dir).unwrap().read_all().unwrap();
+    let latency = StreamReader::<ReconstructionLatency>::open(&dir).unwrap().read_all().unwrap();
+    let predictions = StreamReader::<ModelPrediction>::open(&dir).unwrap().read_all().unwrap();
+    assert_eq!(meshes.iter().map(|m| m.round_seq).collect::<Vec<_>>(), vec![1, 2, 0]);
+    assert_eq!(predictions.len(), 3);
+    for l in &latency {
+        assert_eq!((l.queued_ns, l.predict_ns, l.deform_ns, l.latency_ns), (40_000_000, 0, 0, 40_000_000));
+    }
+    // The markers and the dense mesh are the rest ones shifted as the cells asked.
+    for (p, r) in predictions.iter().zip([&rounds[0], &rounds[1], &rounds[3]]) {
+        let s = shift(&r.cells_pf);
+        for (m, q) in p.markers_mm.iter().zip(&rest) {
+            assert!((0..3).all(|k| (f64::from(m[k]) - q[k] - s[k]).abs() < 0.01), "round {}: {m:?}", p.round_seq);
+        }
+    }
+    for (m, r) in meshes.iter().zip([&rounds[0], &rounds[1], &rounds[3]]) {
+        let s = shift(&r.cells_pf);
+        assert_eq!(m.vertices_mm.len(), markers.mesh.len());
+        let worst = m
+            .vertices_mm
+            .iter()
+            .zip(&markers.mesh.vertices)
+            .map(|(v, p)| (0..3).map(|k| (f64::from(v[k]) - p[k] - s[k]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        assert!(worst < 0.05, "round {}: mesh {worst} mm off the shifted rest mesh", m.round_seq);
+    }
+    let events = StreamReader::<PipelineEvent>::open(&dir).unwrap().read_all().unwrap();
+    let errors: Vec<_> = events.iter().filter(|e| e.stage == "reconstructor" && e.kind == EventKind::Error).collect();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].detail.contains("round 3") && errors[0].detail.contains("91 cells"), "{}", errors[0].detail);
+}

@@ -1,0 +1,39 @@
+//! The steps of stretchcap's jobs as typed functions: each takes a spec (the same struct the
+//! binary's subcommand fills from its flags, with `clap` derives behind this crate's `clap`
+//! feature) and returns what it made. The demo and the studies chain these functions;
+//! nothing here builds or parses an argument vector.
+//!
+//! * [`simulate`], [`record`] (live capture), [`replay`], [`import`]: sessions in;
+//! * [`label`] (with [`label_report`]), [`train`], [`eval`]: the labeler, trainer and
+//!   evaluation over sessions;
+//! * [`demo`] (with [`demo_take`], [`demo_report`]), [`study`] (over [`pipeline`]);
+//! * [`mesh`]: deforming any mesh by handles; [`observe`]: how a step reports progress.
+
+mod error;
+
+pub mod demo;
+pub mod demo_report;
+pub mod demo_take;
+pub mod eval;
+pub mod import;
+pub mod label;
+pub mod label_report;
+pub mod mesh;
+pub mod observe;
+pub mod pipeline;
+pub mod plot;
+pub mod quantile;
+pub mod record;
+pub mod replay;
+pub mod simulate;
+pub mod status;
+pub mod study;
+pub mod train;
+
+pub use error::{Context, Error, Result};
+pub use observe::{Observer, Quiet};
+
+/// The multi-threaded tokio runtime a workflow runs its actors on.
+pub(crate) fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread().enable_all().build().context("starting the async runtime")
+}
