@@ -289,3 +289,13 @@ impl Spawner {
 pub fn flush_policy(c: FlushConfig) -> FlushPolicy {
     FlushPolicy { rows: c.rows, interval_ms: c.interval_ms, segment_rows: c.segment_rows }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_config_default_flush_is_the_store_default() {
+        assert_eq!(flush_policy(FlushConfig::default()), FlushPolicy::default());
+    }
+}

@@ -109,3 +109,25 @@ fn main() -> std::process::ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::panic)]
+    use super::*;
+
+    /// The workflows build specs from their own defaults (`TrainSpec::new`,
+    /// `WorldSpec::shipped`); they must be the command line's.
+    #[test]
+    fn typed_defaults_match_the_command_lines() {
+        let Command::Train(parsed) = Cli::try_parse_from(["stretchcap", "train", "S"]).unwrap().command else {
+            panic!("not train")
+        };
+        let built = stretchcap_workflows::train::TrainSpec::new(vec!["S".into()]);
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
+        let Command::Simulate(parsed) = Cli::try_parse_from(["stretchcap", "simulate", "--out", "O"]).unwrap().command
+        else {
+            panic!("not simulate")
+        };
+        assert_eq!(parsed.world, stretchcap_emulators::world::WorldSpec::shipped("elbow"));
+    }
+}

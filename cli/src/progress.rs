@@ -53,13 +53,12 @@ impl Observer for Bars {
         if self.quiet {
             return;
         }
-        let b = match seconds {
-            Some(s) => ProgressBar::new(s.ceil() as u64)
-                .with_style(style("{spinner} {msg} [{bar:30}] {elapsed}", ProgressStyle::default_bar())),
-            None => ProgressBar::new_spinner()
-                .with_style(style("{spinner} {msg} ({elapsed})", ProgressStyle::default_spinner())),
-        };
-        b.set_message(what.to_string());
+        let b = ProgressBar::new_spinner()
+            .with_style(style("{spinner} {msg} ({elapsed})", ProgressStyle::default_spinner()));
+        b.set_message(match seconds {
+            Some(s) => format!("{what}, {s:.0} s"),
+            None => what.to_string(),
+        });
         b.enable_steady_tick(Duration::from_millis(120));
         *self.bar() = Some(b);
     }

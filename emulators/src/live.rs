@@ -185,6 +185,8 @@ fn write_take(path: &Path, built: &BuiltWorld, start_ns: u64, wall_ns: i64, spee
         "wall_ns_at_take_start": wall_ns,
         "speed": speed,
     });
-    let text = serde_json::to_string_pretty(&json).unwrap_or_default();
-    std::fs::write(path, text).map_err(io(format!("writing {}", path.display())))
+    let what = format!("writing {}", path.display());
+    let text =
+        serde_json::to_string_pretty(&json).map_err(|e| LiveError::Io { what: what.clone(), source: e.into() })?;
+    std::fs::write(path, text).map_err(io(what))
 }

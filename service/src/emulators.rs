@@ -7,6 +7,7 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use stretchcap_actors::Meters;
@@ -18,10 +19,10 @@ use tokio::sync::watch;
 use crate::ServiceError;
 
 /// What the emulators run.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct EmulatorPlan {
-    /// The world both run.
-    pub world: WorldSpec,
+    /// The world both run, built once; every run starts it afresh.
+    pub world: Arc<BuiltWorld>,
     /// Speed against real time.
     pub speed: f64,
     /// The board's pty link.
@@ -48,8 +49,8 @@ pub fn plan(config: &SessionConfig, e: &EmulatorsConfig) -> Result<EmulatorPlan,
         udp_reorder: f.udp_reorder,
         ..WorldSpec::shipped(&e.scenario)
     };
-    // Checked now, so that a bad scenario fails the start instead of every run.
-    world.build().map_err(|e| ServiceError::Config(format!("[emulators]: {e}")))?;
+    // Built now, so that a bad scenario fails the service's start instead of every run.
+    let world = Arc::new(world.build().map_err(|e| ServiceError::Config(format!("[emulators]: {e}")))?);
     let mocap = match &config.sources.mocap {
         Some(MocapSource::Natnet { server, command_port, .. }) => {
             let ip: std::net::IpAddr = server
@@ -68,55 +69,60 @@ pub fn plan(config: &SessionConfig, e: &EmulatorsConfig) -> Result<EmulatorPlan,
     })
 }
 
-/// One run of one emulator, to its end.
-async fn run_once(kind: &'static str, plan: &EmulatorPlan, built: &BuiltWorld, run: u64) -> Result<(), String> {
+/// One run of one emulator, counted in `emulator.KIND.starts` once it has started: `Err`
+/// if it could not start (a socket not bound), else how the run ended.
+async fn run_once(
+    kind: &'static str,
+    plan: &EmulatorPlan,
+    run: u64,
+    meters: &Meters,
+) -> Result<Result<(), String>, String> {
+    let started = || meters.add(&format!("emulator.{kind}.starts"), 1);
+    let built = plan.world.as_ref();
     let options = LiveOptions { speed: plan.speed, take: Some(plan.takes.join(format!("{kind}-take-{run}.json"))) };
     match (kind, plan.mocap) {
         ("mocap", Some((command, data))) => {
             let ports = MocapPorts { command, data, to: Vec::new(), multicast: None };
             let bound = BoundMocap::bind(built, &ports).await.map_err(|e| e.to_string())?;
-            bound.run(built, &options).await.map(|_| ()).map_err(|e| e.to_string())
+            started();
+            Ok(bound.run(built, &options).await.map(|_| ()).map_err(|e| e.to_string()))
         }
         _ => {
             let port = BoardPort::Pty { link: Some(plan.board_link.clone()) };
-            run_board(built, &port, &options, |_| {}).await.map(|_| ()).map_err(|e| e.to_string())
+            started();
+            Ok(run_board(built, &port, &options, |_| {}).await.map(|_| ()).map_err(|e| e.to_string()))
         }
     }
 }
 
 /// Keeps one emulator running until `stop`, counting `emulator.KIND.starts`, `.exits` and
-/// `.start_failures`.
+/// `.start_failures`; after a failure it waits half a second before the next try.
 async fn keep(kind: &'static str, plan: EmulatorPlan, meters: Meters, mut stop: watch::Receiver<bool>) {
-    let mut run = 0;
-    loop {
-        run += 1;
-        let built = match plan.world.build() {
-            Ok(b) => b,
+    for run in 1.. {
+        let ended = tokio::select! {
+            r = run_once(kind, &plan, run, &meters) => r,
+            _ = stop.changed() => return,
+        };
+        let failed = match ended {
             Err(e) => {
                 meters.add(&format!("emulator.{kind}.start_failures"), 1);
                 tracing::error!(emulator = kind, "cannot start: {e}");
-                tokio::select! {
-                    _ = tokio::time::sleep(Duration::from_millis(500)) => continue,
-                    _ = stop.changed() => return,
+                true
+            }
+            Ok(result) => {
+                meters.add(&format!("emulator.{kind}.exits"), 1);
+                match &result {
+                    Ok(()) => tracing::warn!(emulator = kind, "emulator run ended; starting it again"),
+                    Err(e) => tracing::error!(emulator = kind, "emulator failed: {e}; starting it again"),
                 }
+                result.is_err()
             }
         };
-        meters.add(&format!("emulator.{kind}.starts"), 1);
-        tokio::select! {
-            ended = run_once(kind, &plan, &built, run) => {
-                meters.add(&format!("emulator.{kind}.exits"), 1);
-                match ended {
-                    Ok(()) => tracing::warn!(emulator = kind, "emulator run ended; starting it again"),
-                    Err(e) => {
-                        tracing::error!(emulator = kind, "emulator failed: {e}; starting it again");
-                        tokio::select! {
-                            _ = tokio::time::sleep(Duration::from_millis(500)) => {}
-                            _ = stop.changed() => return,
-                        }
-                    }
-                }
+        if failed {
+            tokio::select! {
+                _ = tokio::time::sleep(Duration::from_millis(500)) => {}
+                _ = stop.changed() => return,
             }
-            _ = stop.changed() => return,
         }
     }
 }

@@ -5,7 +5,7 @@
 pub trait Observer: Send + Sync {
     /// A line for the person running the step (an address to open, a fallback taken).
     fn note(&self, _line: &str) {}
-    /// The live status line of a recording, about once a second.
+    /// The live status line of a recording, about once a second; an empty line ends it.
     fn status(&self, _line: &str) {}
     /// A step of a chained workflow begins; `seconds`: how long it records, if it does.
     fn begin(&self, _what: &str, _seconds: Option<f64>) {}

@@ -191,7 +191,7 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         ModelKind::Linear => 1,
         ModelKind::Svr => job.svr_grid.len(),
     };
-    observer.begin(&format!("training {}", args.model.as_str()), None);
+    let what = format!("training {}", args.model.as_str());
     let rt = crate::runtime()?;
     let (outcome, status) = rt.block_on(async {
         let clock = SystemClock::shared();
@@ -199,6 +199,7 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         spawner.record_events(&session).await;
         let epochs = spawner.recorder::<TrainingEpoch>(&session).await;
         let (tx, mut rx) = tokio::sync::mpsc::channel::<TrainingEpoch>(256);
+        let what = &what;
         let display = async move {
             while let Some(e) = rx.recv().await {
                 observer.progress(
@@ -206,11 +207,11 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
                     total as u64,
                     &if e.train_loss.is_finite() {
                         format!(
-                            "train {:.4} val {:.4} ({:.2} mm), best epoch {}",
+                            "{what}: train {:.4} val {:.4} ({:.2} mm), best epoch {}",
                             e.train_loss, e.validation_loss, e.validation_mean_mm, e.best_epoch
                         )
                     } else {
-                        format!("validation {:.2} mm, best {}", e.validation_mean_mm, e.best_epoch)
+                        format!("{what}: validation {:.2} mm, best {}", e.validation_mean_mm, e.best_epoch)
                     },
                 );
             }
@@ -235,7 +236,6 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         let ((outcome, status), ()) = tokio::join!(fit, display);
         (outcome, status)
     });
-    observer.end(&format!("training {}", args.model.as_str()), outcome.is_ok(), 0.0);
     let outcome = match outcome {
         Ok(o) => o,
         Err(kameo::error::SendError::HandlerError(e)) => {
