@@ -254,11 +254,11 @@ impl Service {
             if let Some(addr) = &self.config.serve.view {
                 let addr = addr.parse().map_err(Refusal::internal)?;
                 let name = &self.layout.layout.name;
-                viewer = Some(
-                    attach_viewer(&spawner, addr, name, &loaded.mesh, None, &mut loaded.reconstruction)
-                        .await
-                        .map_err(|e| Refusal::internal(format!("the viewer at {addr}: {e}")))?,
-                );
+                let v = attach_viewer(&spawner, addr, name, &loaded.mesh, None, &mut loaded.reconstruction)
+                    .await
+                    .map_err(|e| Refusal::internal(format!("the viewer at {addr}: {e}")))?;
+                eprintln!("stretchcap serve: viewer at http://{}/", v.addr());
+                viewer = Some(v);
             }
             spec.reconstruction = Some(loaded.reconstruction);
         }
