@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use stretchcap_emulators::live::{BoardPort, BoundMocap, LiveOptions, MocapPorts, run_board};
+use stretchcap_emulators::live::{BoardPort, BoundMocap, LiveError, LiveOptions, MocapPorts, run_board};
 use stretchcap_emulators::world::WorldSpec;
 
 use crate::record::{RecordSpec, capture};
@@ -27,6 +27,9 @@ pub struct TakeSpec<'a> {
     pub layout: &'a Path,
 }
 
+/// The emulators' thread; it ends with the first emulator's failure, if one failed.
+type Emulators = std::thread::JoinHandle<Option<String>>;
+
 /// Runs the emulators of `world` until the take ends or `stop` is set: the board on a pty
 /// linked at `link`, the mocap bound at `command` (and sending from `data`).
 fn start_emulators(
@@ -34,7 +37,7 @@ fn start_emulators(
     link: PathBuf,
     command: std::net::SocketAddr,
     data: std::net::SocketAddr,
-) -> crate::Result<(std::thread::JoinHandle<()>, tokio::sync::watch::Sender<bool>)> {
+) -> crate::Result<(Emulators, tokio::sync::watch::Sender<bool>)> {
     let (stop_tx, mut stop) = tokio::sync::watch::channel(false);
     let built = world.build()?;
     let rt = crate::runtime()?;
@@ -49,10 +52,13 @@ fn start_emulators(
                 let board = run_board(&built, &port, &options, |_| {});
                 let mocap = mocap.run(&built, &options);
                 tokio::select! {
-                    _ = async { tokio::join!(board, mocap) } => {}
-                    _ = stop.changed() => {}
+                    (board, mocap) = async { tokio::join!(board, mocap) } => {
+                        let failed = |what: &str, e: LiveError| format!("the {what} emulator failed: {e}");
+                        board.err().map(|e| failed("board", e)).or_else(|| mocap.err().map(|e| failed("mocap", e)))
+                    }
+                    _ = stop.changed() => None,
                 }
-            });
+            })
         })
         .context("starting the emulators' thread")?;
     Ok((thread, stop_tx))
@@ -75,7 +81,7 @@ pub fn record_take(t: &TakeSpec<'_>) -> crate::Result<PathBuf> {
     let (emulators, stop) = start_emulators(world, link.clone(), localhost(command), localhost(data))?;
     let stop_emulators = |stop: tokio::sync::watch::Sender<bool>| {
         let _ = stop.send(true);
-        let _ = emulators.join();
+        emulators.join().unwrap_or_else(|_| Some("the emulators' thread panicked".into()))
     };
     for _ in 0..200 {
         if link.exists() {
@@ -84,11 +90,14 @@ pub fn record_take(t: &TakeSpec<'_>) -> crate::Result<PathBuf> {
         std::thread::sleep(Duration::from_millis(25));
     }
     if !link.exists() {
-        stop_emulators(stop);
-        bail!("the board emulator made no pty at {} within 5 s", link.display());
+        let why = stop_emulators(stop).map(|e| format!(" ({e})")).unwrap_or_default();
+        bail!("the board emulator made no pty at {} within 5 s{why}", link.display());
     }
     let recorded = record_with(t, &work, &link, command);
-    stop_emulators(stop);
+    // An emulator that failed during the take left the recording short: say which.
+    if let Some(e) = stop_emulators(stop) {
+        bail!("{}: {e}", t.out.display());
+    }
     recorded
 }
 
