@@ -62,7 +62,8 @@ fn label_session(dir: &Path) -> crate::Result<()> {
     label(&spec).map(|_| ()).with_context(|| format!("labeling {}", dir.display()))
 }
 
-/// Runs the demo, each step told to `observer`; returns the report it wrote.
+/// Runs the demo, each step told to `observer`; returns the report it wrote, whose
+/// `replay_identical` says whether the replay reproduced the live reconstruction.
 pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
     let loaded = load_scenario(&args.scenario, None)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
@@ -156,9 +157,6 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
     std::fs::write(&html, report.html()).with_context(|| format!("writing {}", html.display()))?;
     let md = args.out.join("accuracy.md");
     std::fs::write(&md, report.markdown()).with_context(|| format!("writing {}", md.display()))?;
-    if same.0 != same.1 {
-        bail!("the replay did not reproduce the live reconstruction: {} of {} meshes identical", same.0, same.1);
-    }
     Ok(report)
 }
 

@@ -10,5 +10,9 @@ pub fn run(args: DemoSpec) -> anyhow::Result<()> {
     let out = &args.out;
     let (train, test, models) = (out.join("train"), out.join("test"), out.join("models"));
     println!("{}", report.text(&train, &test, &models, &out.join("report.html")));
+    let (same, of) = report.replay_identical;
+    if same != of {
+        anyhow::bail!("the replay did not reproduce the live reconstruction: {same} of {of} meshes identical");
+    }
     Ok(())
 }
