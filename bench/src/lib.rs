@@ -17,8 +17,11 @@ mod live;
 mod sim;
 mod train;
 
-pub use live::Args as LiveArgs;
-pub use train::Args as TrainArgs;
+pub use acq::run as acquisition;
+pub use label::{deform, label};
+pub use live::{Args as LiveArgs, run as live};
+pub use sim::run as sim;
+pub use train::{Args as TrainArgs, run as train};
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -27,110 +30,6 @@ use stretchcap_schemas::streams::{MocapFrame, MocapMarker};
 use stretchcap_schemas::{Clock, FrameIndex, HostTimeNs, SystemClock};
 use stretchcap_sessions::{Anchors, FlushPolicy, Session, StreamReader};
 use stretchcap_workflows::Context;
-
-/// `bench` subcommands.
-#[derive(Debug)]
-#[cfg_attr(feature = "clap", derive(clap::Subcommand))]
-pub enum BenchCommand {
-    /// Sustained write throughput of the session store for mocap-sized rows.
-    Store {
-        /// Rows to write.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 1_000_000))]
-        rows: u64,
-        /// Markers per mocap frame (the paper's sensors carry 21).
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 21))]
-        markers: i32,
-        /// Where to write the session (default: a fresh folder under the temp dir, removed after).
-        #[cfg_attr(feature = "clap", arg(long))]
-        dir: Option<PathBuf>,
-    },
-    /// The readout on each layout: noise RMS with M^I alone and with M^II, solve time per frame.
-    Sensor {
-        /// Layout files.
-        #[cfg_attr(feature = "clap", arg(default_values_t = ["config/sensors/paper-3x2.toml".to_string(), "config/sensors/prototype-92.toml".to_string(), "config/sensors/biceps-144.toml".to_string()]))]
-        layouts: Vec<String>,
-        /// Measurement noise, pF (standard deviation per combination reading).
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.05))]
-        sigma_pf: f64,
-        /// Noisy rounds per layout.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 2000))]
-        rounds: usize,
-        /// RNG seed.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 1))]
-        seed: u64,
-    },
-    /// The highest rate the acquisition graph records with zero loss (a simulated take
-    /// replayed at full speed through board, mocap-ingest, synchronizer and recorders).
-    Acquisition {
-        /// The scenario.
-        #[cfg_attr(feature = "clap", arg(long, default_value = "elbow"))]
-        scenario: String,
-        /// Simulated seconds.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 60.0))]
-        seconds: f64,
-    },
-    /// Simulated seconds per wall second for each scenario, bare and recorded to a session.
-    Sim {
-        /// Scenarios (default: every shipped one).
-        scenarios: Vec<String>,
-        /// Simulated seconds per scenario.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 30.0))]
-        seconds: f64,
-        /// Seed.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 1))]
-        seed: u64,
-    },
-    /// Labeling a simulated take (21 markers; dropouts raised until it has the tracks asked
-    /// for), against the simulator's truth.
-    Label {
-        /// The scenario.
-        #[cfg_attr(feature = "clap", arg(long, default_value = "elbow"))]
-        scenario: String,
-        /// Mocap frames.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 17_000))]
-        frames: usize,
-        /// Marker dropouts per marker per minute (the shipped elbow has 4).
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 14.0))]
-        dropouts_per_min: f64,
-        /// Seed.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 1))]
-        seed: u64,
-        /// List every piece labeled differently from the truth (on stderr).
-        #[cfg_attr(feature = "clap", arg(long))]
-        verbose: bool,
-    },
-    /// The paper-size MLP: a training step (and its optimizer share), an epoch of 8,800
-    /// rows, batch-1 inference latency.
-    Train(crate::train::Args),
-    /// The live path (model → mesh) per model size against the memory-bandwidth floor.
-    Live(crate::live::Args),
-    /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
-    /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
-    Deform {
-        /// The scenario.
-        #[cfg_attr(feature = "clap", arg(long, default_value = "elbow"))]
-        scenario: String,
-        /// Local–global iterations per solve.
-        #[cfg_attr(feature = "clap", arg(long, default_value_t = 10))]
-        iterations: usize,
-    },
-}
-
-/// Runs a `bench` subcommand.
-pub fn run(cmd: BenchCommand, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
-    match cmd {
-        BenchCommand::Store { rows, markers, dir } => store(rows, markers, dir, out),
-        BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => sensor(&layouts, sigma_pf, rounds, seed, out),
-        BenchCommand::Acquisition { scenario, seconds } => crate::acq::run(&scenario, seconds, out),
-        BenchCommand::Sim { scenarios, seconds, seed } => crate::sim::run(&scenarios, seconds, seed, out),
-        BenchCommand::Label { scenario, frames, dropouts_per_min, seed, verbose } => {
-            crate::label::label(&scenario, frames, dropouts_per_min, seed, verbose, out)
-        }
-        BenchCommand::Train(a) => crate::train::run(a, out),
-        BenchCommand::Live(a) => crate::live::run(a, out),
-        BenchCommand::Deform { scenario, iterations } => crate::label::deform(&scenario, iterations, out),
-    }
-}
 
 fn mocap_frame(i: u64, markers: i32) -> MocapFrame {
     MocapFrame {
@@ -162,7 +61,9 @@ fn dir_size(dir: &std::path::Path) -> u64 {
         .sum()
 }
 
-fn store(
+/// `bench store`: sustained write throughput of the session store for `rows` mocap rows of
+/// `markers` markers, into `dir` (kept) or a temporary folder (removed after).
+pub fn store(
     rows: u64,
     markers: i32,
     dir: Option<PathBuf>,
@@ -220,7 +121,8 @@ fn store(
     Ok(())
 }
 
-fn sensor(
+/// `bench sensor`: the readout on each layout file, `rounds` noisy rounds of `sigma` pF.
+pub fn sensor(
     layouts: &[String],
     sigma: f64,
     rounds: usize,

@@ -2,11 +2,16 @@
 //! reads a file into the stream rows stretchcap records, or writes rows as a file.
 //!
 //! * [`c3d`]: C3D files, read ([`c3d::read::import_c3d`]) and written ([`c3d::write::C3dTake`]);
-//! * [`motive_csv`]: OptiTrack Motive's CSV export, read.
+//! * [`motive_csv`]: OptiTrack Motive's CSV export, read;
+//! * [`obj`]: Wavefront OBJ meshes, read and written; [`ply`]: ASCII PLY meshes, written.
 
 pub mod c3d;
 pub mod motive_csv;
+pub mod obj;
+pub mod ply;
 
 pub use c3d::read::{C3dImportError, ImportedTake, import_c3d};
 pub use c3d::write::{C3dExportError, C3dTake};
 pub use motive_csv::{MotiveCsvError, import_motive_csv, parse_motive_csv};
+pub use obj::{ObjError, read_obj, write_obj};
+pub use ply::write_ply;

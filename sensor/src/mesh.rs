@@ -349,32 +349,4 @@ impl SensorMesh {
             })
             .collect()
     }
-
-    /// The mesh at its rest shape as Wavefront OBJ text.
-    pub fn to_obj(&self) -> String {
-        let mut s = String::from("# stretchcap sensor mesh (rest shape, mm)\n");
-        for v in &self.rest {
-            s.push_str(&format!("v {} {} {}\n", v[0], v[1], v[2]));
-        }
-        for t in &self.triangles {
-            s.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
-        }
-        s
-    }
-
-    /// The mesh at its rest shape as ASCII PLY text.
-    pub fn to_ply(&self) -> String {
-        let mut s = format!(
-            "ply\nformat ascii 1.0\ncomment stretchcap sensor mesh (rest shape, mm)\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
-            self.rest.len(),
-            self.triangles.len()
-        );
-        for v in &self.rest {
-            s.push_str(&format!("{} {} {}\n", v[0], v[1], v[2]));
-        }
-        for t in &self.triangles {
-            s.push_str(&format!("3 {} {} {}\n", t[0], t[1], t[2]));
-        }
-        s
-    }
 }

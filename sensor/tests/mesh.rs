@@ -76,8 +76,6 @@ fn cylinder_is_watertight_except_its_two_rims() {
     assert!(m.rest.iter().all(|p| (p[0].hypot(p[1]) - r).abs() < 1e-9));
     assert_eq!(layout.topology.circumference(), Some(250.0));
     // Exports carry every vertex and face.
-    assert_eq!(m.to_obj().lines().filter(|l| l.starts_with("f ")).count(), m.triangles.len());
-    assert!(m.to_ply().contains(&format!("element face {}", m.triangles.len())));
 }
 
 #[test]

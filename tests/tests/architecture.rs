@@ -163,3 +163,40 @@ fn every_member_has_a_line_in_the_layer_table_and_config_holds_data_only() {
     }
     assert!(!root().join("config/Cargo.toml").exists() && !root().join("config/src").exists());
 }
+
+/// The layer table's crate folders, top row first.
+fn table_order(arch: &str) -> Vec<String> {
+    arch.lines()
+        .filter(|l| l.starts_with("| ") && l.contains("(`"))
+        .filter_map(|l| {
+            let folder = l.split("(`").nth(1)?.split("/`)").next()?;
+            Some(folder.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn a_crate_depends_only_on_crates_in_the_rows_above_it() {
+    let arch = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let order = table_order(&arch);
+    let folder_of = |package: &str| -> Option<String> {
+        members().into_iter().find(|m| {
+            let text = std::fs::read_to_string(root().join(m).join("Cargo.toml")).unwrap();
+            let v: toml::Value = toml::from_str(&text).unwrap();
+            v["package"]["name"].as_str() == Some(package)
+        })
+    };
+    for (row, member) in order.iter().enumerate() {
+        for dep in dependencies(member).iter().filter(|d| d.starts_with("stretchcap")) {
+            let Some(folder) = folder_of(dep) else { panic!("{member} depends on {dep}, which is no member") };
+            let at = order.iter().position(|f| *f == folder).unwrap();
+            assert!(at < row, "{member}/ (row {row}) depends on {folder}/ (row {at}), which is not above it");
+        }
+    }
+}
+
+#[test]
+fn the_table_reader_reads_folders_in_order() {
+    let t = "| layer | crate (folder) | job |\n|---|---|---|\n| data | `a` (`a/`) | x |\n| pure | `b` (`bee/`) | y |\n";
+    assert_eq!(table_order(t), vec!["a".to_string(), "bee".to_string()]);
+}

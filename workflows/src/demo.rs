@@ -119,7 +119,7 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         let model = load_model(dir)?;
         let e = evaluate(&model, &test_dir)?;
         let plot = plots.join(format!("{}-error.svg", kind.as_str()));
-        std::fs::write(&plot, error_plot(&e, kind.as_str())).with_context(|| format!("writing {}", plot.display()))?;
+        std::fs::write(&plot, error_plot(&e, kind.as_str())?).with_context(|| format!("writing {}", plot.display()))?;
         rows.push(ReportRow { model: kind.as_str().into(), stats: e.stats, fit_s: *seconds, plot, dir: dir.clone() });
     }
     let replayed = args.out.join("test-replay");

@@ -9,7 +9,7 @@ use stretchcap_models::{LoadedModel, load_model};
 use stretchcap_sessions::Manifest;
 use stretchcap_stages::training_data::{load_training_set, sensor_identity, session_layout};
 
-use crate::plot::{PALETTE, Series, line_chart};
+use stretchcap_charts::{ChartError, Series, line_chart};
 
 /// Arguments of `eval`.
 #[derive(Debug)]
@@ -54,7 +54,7 @@ pub fn evaluate(model: &LoadedModel, session: &Path) -> crate::Result<Evaluation
 }
 
 /// The error-over-time picture: every frame's mean marker error and the overall mean.
-pub fn error_plot(e: &Evaluation, model: &str) -> String {
+pub fn error_plot(e: &Evaluation, model: &str) -> Result<String, ChartError> {
     let frames: Vec<(f64, f64)> = e.times_s.iter().copied().zip(e.stats.per_frame_mean_mm.iter().copied()).collect();
     let (t0, t1) = (frames.first().map_or(0.0, |p| p.0), frames.last().map_or(1.0, |p| p.0));
     line_chart(
@@ -65,12 +65,8 @@ pub fn error_plot(e: &Evaluation, model: &str) -> String {
         "time (s)",
         "mean marker error (mm)",
         &[
-            Series { label: "per frame".into(), colour: PALETTE[0], points: frames },
-            Series {
-                label: "session mean".into(),
-                colour: PALETTE[1],
-                points: vec![(t0, e.stats.mean_mm), (t1, e.stats.mean_mm)],
-            },
+            Series { label: "per frame".into(), points: frames },
+            Series { label: "session mean".into(), points: vec![(t0, e.stats.mean_mm), (t1, e.stats.mean_mm)] },
         ],
     )
 }
@@ -99,6 +95,6 @@ pub fn eval(args: &EvalSpec) -> crate::Result<Evaluated> {
         };
         dir.join(format!("eval-{}.svg", e.session_id))
     });
-    std::fs::write(&plot, error_plot(&e, kind)).with_context(|| format!("writing {}", plot.display()))?;
+    std::fs::write(&plot, error_plot(&e, kind)?).with_context(|| format!("writing {}", plot.display()))?;
     Ok(Evaluated { kind: kind.to_string(), evaluation: e, plot })
 }

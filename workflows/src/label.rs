@@ -209,9 +209,9 @@ fn write_report(session: &Path, report: &Path, markers: usize, frames: u64) -> c
     let rows = StreamReader::<LabelAssignment>::open(session)?.read_all()?;
     let labeled = StreamReader::<LabeledFrame>::open(session)?.read_all()?;
     for (name, svg) in [
-        ("label-bars-before.svg", label_report::bars_before(&rows, frames)),
-        ("label-bars-after.svg", label_report::bars_after(&rows, markers, frames)),
-        ("marker-traces.svg", label_report::traces(&labeled, markers)),
+        ("label-bars-before.svg", label_report::bars_before(&rows, frames)?),
+        ("label-bars-after.svg", label_report::bars_after(&rows, markers, frames)?),
+        ("marker-traces.svg", label_report::traces(&labeled, markers)?),
     ] {
         let path = report.join(name);
         std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;

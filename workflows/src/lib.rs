@@ -21,7 +21,6 @@ pub mod label_report;
 pub mod mesh;
 pub mod observe;
 pub mod pipeline;
-pub mod plot;
 pub mod quantile;
 pub mod record;
 pub mod replay;

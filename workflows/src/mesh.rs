@@ -89,7 +89,7 @@ pub struct Deformed {
 /// Deforms `args.mesh` by `args.handles` and writes it to `args.out`.
 pub fn deform(args: &DeformSpec) -> crate::Result<Deformed> {
     let text = std::fs::read_to_string(&args.mesh).with_context(|| format!("reading {}", args.mesh.display()))?;
-    let mesh = TriMesh::from_obj(&text, &args.mesh.display().to_string())?;
+    let mesh = stretchcap_formats::read_obj(&text, &args.mesh.display().to_string())?;
     let handles = read_handles(&args.handles, mesh.len())?;
     let (positions, energies) = match args.method {
         Method::Arap => {
@@ -106,7 +106,8 @@ pub fn deform(args: &DeformSpec) -> crate::Result<Deformed> {
         }
     };
     let out = TriMesh { vertices: positions, triangles: mesh.triangles };
-    std::fs::write(&args.out, out.to_obj()).with_context(|| format!("writing {}", args.out.display()))?;
+    let text = stretchcap_formats::write_obj(&out.vertices, &out.triangles, None, Some(6));
+    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
     Ok(Deformed {
         vertices: out.vertices.len(),
         handles: handles.len(),

@@ -1,8 +1,113 @@
-//! `stretchcap bench ...`: the benchmarks of `stretchcap-bench`, their tables on stdout.
+//! `stretchcap bench ...`: the subcommands and their arguments; each calls its typed
+//! function in `stretchcap-bench`, which writes its table to stdout.
 
-pub use stretchcap_bench::BenchCommand;
+use std::path::PathBuf;
+
+use stretchcap_bench::{LiveArgs, TrainArgs};
+
+/// `bench` subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Sustained write throughput of the session store for mocap-sized rows.
+    Store {
+        /// Rows to write.
+        #[arg(long, default_value_t = 1_000_000)]
+        rows: u64,
+        /// Markers per mocap frame (the paper's sensors carry 21).
+        #[arg(long, default_value_t = 21)]
+        markers: i32,
+        /// Where to write the session (default: a fresh folder under the temp dir, removed after).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
+    /// The readout on each layout: noise RMS with M^I alone and with M^II, solve time per frame.
+    Sensor {
+        /// Layout files.
+        #[arg(default_values_t = ["config/sensors/paper-3x2.toml".to_string(), "config/sensors/prototype-92.toml".to_string(), "config/sensors/biceps-144.toml".to_string()])]
+        layouts: Vec<String>,
+        /// Measurement noise, pF (standard deviation per combination reading).
+        #[arg(long, default_value_t = 0.05)]
+        sigma_pf: f64,
+        /// Noisy rounds per layout.
+        #[arg(long, default_value_t = 2000)]
+        rounds: usize,
+        /// RNG seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The highest rate the acquisition graph records with zero loss (a simulated take
+    /// replayed at full speed through board, mocap-ingest, synchronizer and recorders).
+    Acquisition {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 60.0)]
+        seconds: f64,
+    },
+    /// Simulated seconds per wall second for each scenario, bare and recorded to a session.
+    Sim {
+        /// Scenarios (default: every shipped one).
+        scenarios: Vec<String>,
+        /// Simulated seconds per scenario.
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Labeling a simulated take (21 markers; dropouts raised until it has the tracks asked
+    /// for), against the simulator's truth.
+    Label {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Mocap frames.
+        #[arg(long, default_value_t = 17_000)]
+        frames: usize,
+        /// Marker dropouts per marker per minute (the shipped elbow has 4).
+        #[arg(long, default_value_t = 14.0)]
+        dropouts_per_min: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// List every piece labeled differently from the truth (on stderr).
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// The paper-size MLP: a training step (and its optimizer share), an epoch of 8,800
+    /// rows, batch-1 inference latency.
+    Train(TrainArgs),
+    /// The live path (model → mesh) per model size against the memory-bandwidth floor.
+    Live(LiveArgs),
+    /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
+    /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
+    Deform {
+        /// The scenario.
+        #[arg(long, default_value = "elbow")]
+        scenario: String,
+        /// Local–global iterations per solve.
+        #[arg(long, default_value_t = 10)]
+        iterations: usize,
+    },
+}
 
 /// Runs a benchmark.
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
-    Ok(stretchcap_bench::run(cmd, &mut std::io::stdout().lock())?)
+    let out = &mut std::io::stdout().lock();
+    match cmd {
+        BenchCommand::Store { rows, markers, dir } => stretchcap_bench::store(rows, markers, dir, out)?,
+        BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => {
+            stretchcap_bench::sensor(&layouts, sigma_pf, rounds, seed, out)?
+        }
+        BenchCommand::Acquisition { scenario, seconds } => stretchcap_bench::acquisition(&scenario, seconds, out)?,
+        BenchCommand::Sim { scenarios, seconds, seed } => stretchcap_bench::sim(&scenarios, seconds, seed, out)?,
+        BenchCommand::Label { scenario, frames, dropouts_per_min, seed, verbose } => {
+            stretchcap_bench::label(&scenario, frames, dropouts_per_min, seed, verbose, out)?
+        }
+        BenchCommand::Train(a) => stretchcap_bench::train(a, out)?,
+        BenchCommand::Live(a) => stretchcap_bench::live(a, out)?,
+        BenchCommand::Deform { scenario, iterations } => stretchcap_bench::deform(&scenario, iterations, out)?,
+    }
+    Ok(())
 }

@@ -4,7 +4,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde::Serialize;
+use stretchcap_formats::{write_obj, write_ply};
 use stretchcap_sensor::{CellSolver, Layer, Layout, MeshParams, Readout, build_mesh, export, naive};
+
+/// The comment line of an exported sensor mesh.
+const REST_MESH: &str = "stretchcap sensor mesh (rest shape, mm)";
 
 /// `layout` subcommands.
 #[derive(clap::Subcommand, Debug)]
@@ -145,8 +149,8 @@ pub fn run(cmd: LayoutCommand) -> anyhow::Result<()> {
             let layout = load(&file)?;
             let mesh = build_mesh(&layout, MeshParams { max_edge_mm: max_edge, ..MeshParams::default() })?;
             let text = match out.extension().and_then(|e| e.to_str()) {
-                Some("obj") => mesh.to_obj(),
-                Some("ply") => mesh.to_ply(),
+                Some("obj") => write_obj(&mesh.rest, &mesh.triangles, Some(REST_MESH), None),
+                Some("ply") => write_ply(&mesh.rest, &mesh.triangles, REST_MESH),
                 _ => bail!("{}: the mesh format is chosen by extension: .obj or .ply", out.display()),
             };
             write(&out, &text)?;

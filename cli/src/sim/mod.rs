@@ -87,7 +87,7 @@ pub struct MocapArgs {
 pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
     if let SimCommand::Figure(a) = cmd {
         let built = a.world.build()?;
-        let svg = stretchcap_sim::figure::scenario_figure(&built.scenario, a.step.max(1e-3));
+        let svg = stretchcap_sim::figure::scenario_figure(&built.scenario, a.step.max(1e-3))?;
         std::fs::write(&a.out, svg).with_context(|| format!("writing {}", a.out.display()))?;
         println!("{}", a.out.display());
         return Ok(());
