@@ -14,6 +14,7 @@
 //! * [`DeviceClock`], [`FaultInjector`]: device clocks and byte-level faults.
 
 mod board;
+pub mod checks;
 mod device_clock;
 mod faults;
 pub mod figure;
@@ -21,7 +22,7 @@ pub mod geom;
 pub mod mocap;
 pub mod motion;
 pub mod scenario;
-mod sensor_physics;
+pub mod sensor_physics;
 mod world;
 
 pub use board::{BoardEmulator, BoardParams, Emitted};

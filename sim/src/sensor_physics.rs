@@ -1,14 +1,28 @@
 //! The sensor's electrical truth: each cell's capacitance from its triangles' areas
 //! (paper eq. 7) and a plate-capacitor rest value, plus the effects the paper's model leaves
-//! out: electrode-resistance bias and body-contact spikes.
+//! out: the rest value's spread from fabrication, fringe fields, electrode resistance, a slow
+//! baseline drift and body-contact spikes.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Exp};
+use rand_distr::{Distribution, Exp, StandardNormal};
 use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::plate_capacitance_pf;
 
+use crate::motion::SmoothSignal;
 use crate::scenario::spec::SensorSpec;
+
+/// The electrode-resistance loss of a cell at the far end of both its strips, at rest: the
+/// paper's longest strip has about 50 kΩ against the timer's R1 + 2·R2 = 564 kΩ, and the
+/// charge and the discharge both pass it: 2 · 50 / 564.
+pub const PAPER_RESISTANCE_BIAS: f64 = 2.0 * 50.0 / (470.0 + 2.0 * 47.0);
+
+/// Palmer's edge correction for a square parallel-plate capacitor of side `w` and gap `d`
+/// (same units): the factor by which fringe fields raise `ε A / d`.
+pub fn palmer_factor(w: f64, d: f64) -> f64 {
+    let side = 1.0 + d / (std::f64::consts::PI * w) * (1.0 + (std::f64::consts::TAU * w / d).ln());
+    side * side
+}
 
 /// A touch of the body through the nylon sock: extra capacitance on a few cells for a moment.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,23 +43,69 @@ pub struct SensorPhysics {
     rest_pf: Vec<f64>,
     far: Vec<f64>,
     bias: f64,
+    /// Each cell's side (√area) over the dielectric's thickness, when fringing is on.
+    aspect: Option<Vec<f64>>,
+    drift: Drift,
     spikes: Vec<Spike>,
+}
+
+/// The slow baseline drift: one signal common to every cell and one per cell.
+#[derive(Clone, Debug, PartialEq)]
+struct Drift {
+    common: Option<SmoothSignal>,
+    own: Vec<SmoothSignal>,
+}
+
+impl Drift {
+    fn new(cells: usize, spec: &SensorSpec, duration_s: f64, seed: u64) -> Drift {
+        let d = spec.drift;
+        if !(d > 0.0 && d.is_finite()) {
+            return Drift { common: None, own: vec![] };
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(6);
+        let every = spec.drift_interval_s.max(1.0);
+        let common = SmoothSignal::new(&mut rng, duration_s, every, -d, d, 0.0);
+        let own = (0..cells).map(|_| SmoothSignal::new(&mut rng, duration_s, every, -d / 2.0, d / 2.0, 0.0)).collect();
+        Drift { common: Some(common), own }
+    }
+
+    /// Cell `c`'s relative drift at `t_s`.
+    fn at(&self, c: usize, t_s: f64) -> f64 {
+        let Some(common) = &self.common else { return 0.0 };
+        common.value(t_s) + self.own.get(c).map_or(0.0, |s| s.value(t_s))
+    }
 }
 
 impl SensorPhysics {
     /// The physics of `layout` with `spec`, spikes drawn from `seed` over `duration_s`.
     pub fn new(layout: &Layout, spec: &SensorSpec, duration_s: f64, seed: u64) -> SensorPhysics {
-        let rest_pf =
-            layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, spec.epsilon_r, spec.dielectric_mm)).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(5);
+        let aspect: Vec<f64> = layout.cells.iter().map(|c| c.area_mm2.max(0.0).sqrt() / spec.dielectric_mm).collect();
+        let rest_pf = layout
+            .cells
+            .iter()
+            .zip(&aspect)
+            .map(|(c, &a)| {
+                let plate = plate_capacitance_pf(c.area_mm2, spec.epsilon_r, spec.dielectric_mm);
+                let fringe = if spec.fringing { palmer_factor(a, 1.0) } else { 1.0 };
+                let spread = 1.0 + spec.c0_spread * rng.sample::<f64, _>(StandardNormal);
+                plate * fringe * spread.max(0.5)
+            })
+            .collect();
         SensorPhysics {
             rest_pf,
             far: far_from_pads(layout),
             bias: spec.resistance_bias,
+            aspect: spec.fringing.then_some(aspect),
+            drift: Drift::new(layout.cells.len(), spec, duration_s, seed),
             spikes: spikes(layout, spec, duration_s, seed),
         }
     }
 
-    /// Each cell's rest capacitance, pF: a plate capacitor of the cell's area (paper eq. 1).
+    /// Each cell's rest capacitance, pF: a plate capacitor of the cell's area (paper eq. 1),
+    /// raised by its fringe fields and spread by fabrication.
     pub fn rest_pf(&self) -> &[f64] {
         &self.rest_pf
     }
@@ -60,15 +120,27 @@ impl SensorPhysics {
         self.rest_pf.iter().zip(ratios).map(|(c0, r)| c0 * r).collect()
     }
 
-    /// What the electrodes really present to the board at `t_s`: the model's truth less the
-    /// electrode-resistance bias, plus any body-contact spike.
+    /// What the electrodes really present to the board at `t_s`: the model's truth with the
+    /// fringe fields' share following the edge rather than the area, less the
+    /// electrode-resistance bias, drifted, plus any body-contact spike.
     pub fn seen_pf(&self, ratios: &[f64], t_s: f64) -> Vec<f64> {
         let mut c: Vec<f64> = self
             .rest_pf
             .iter()
             .zip(ratios)
             .zip(&self.far)
-            .map(|((c0, r), far)| c0 * r * (1.0 - self.bias * far * r.max(0.0).sqrt()).max(0.0))
+            .enumerate()
+            .map(|(k, ((c0, r), far))| {
+                // Under stretch a cell's area grows by s = √r (eq. 7 for uniform stretch),
+                // its side by √s and its gap shrinks by 1/s.
+                let s = r.max(0.0).sqrt();
+                let fringe = self
+                    .aspect
+                    .as_ref()
+                    .map_or(1.0, |a| palmer_factor(a[k] * s.sqrt(), 1.0 / s.max(1e-6)) / palmer_factor(a[k], 1.0));
+                let resistance = (1.0 - self.bias * far * s).max(0.0);
+                c0 * r * fringe * resistance * (1.0 + self.drift.at(k, t_s))
+            })
             .collect();
         for s in self.spikes.iter().filter(|s| s.start_s <= t_s && t_s < s.end_s) {
             for &cell in &s.cells {

@@ -199,7 +199,8 @@ pub struct PlacementSpec {
     pub shift_mm: [f64; 2],
 }
 
-/// The sensor's physics. Sources are in `docs/simulator.md`.
+/// The sensor's physics: eq. 7 and the ways a real sensor departs from it. Sources are in
+/// `docs/simulator.md`; each departure has a value that turns it off (0 or `false`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorSpec {
@@ -207,9 +208,22 @@ pub struct SensorSpec {
     pub epsilon_r: f64,
     /// Dielectric thickness between the electrode layers at rest, mm.
     pub dielectric_mm: f64,
+    /// Spread (σ, relative) of each cell's rest capacitance from fabrication: the cast
+    /// dielectric's thickness varies over the sheet. 0 turns it off.
+    pub c0_spread: f64,
+    /// Fringe fields at the electrodes' edges (Palmer's correction for a square plate of the
+    /// cell's area): they add capacitance that grows with the edge, not the area, so the cell
+    /// departs from eq. 7 as it stretches.
+    pub fringing: bool,
     /// Electrode-resistance bias: the relative capacitance lost by a cell at the far end of
-    /// both its strips at rest (grows with stretch). 0 turns it off.
+    /// both its strips at rest, growing with the strips' resistance (∝ their stretch²). 0
+    /// turns it off.
     pub resistance_bias: f64,
+    /// Slow baseline drift over a session (the sheet warming on the skin), relative: a drift
+    /// common to every cell within ±`drift`, and each cell's own within ±`drift`/2.
+    pub drift: f64,
+    /// Mean time between the drift's turning points, s.
+    pub drift_interval_s: f64,
     /// Body-contact spikes per minute (0: none).
     pub spikes_per_min: f64,
     /// Size of a spike on the touched cells, pF.
@@ -218,13 +232,31 @@ pub struct SensorSpec {
     pub spike_ms: f64,
 }
 
+impl SensorSpec {
+    /// A sensor that is exactly eq. 7: no spread, fringing, resistance, drift or spikes.
+    pub fn ideal() -> SensorSpec {
+        SensorSpec {
+            c0_spread: 0.0,
+            fringing: false,
+            resistance_bias: 0.0,
+            drift: 0.0,
+            spikes_per_min: 0.0,
+            ..SensorSpec::default()
+        }
+    }
+}
+
 impl Default for SensorSpec {
     fn default() -> Self {
         SensorSpec {
             epsilon_r: 2.8,
             dielectric_mm: 0.2,
-            resistance_bias: 0.0,
-            spikes_per_min: 0.0,
+            c0_spread: 0.05,
+            fringing: true,
+            resistance_bias: crate::sensor_physics::PAPER_RESISTANCE_BIAS,
+            drift: 0.01,
+            drift_interval_s: 60.0,
+            spikes_per_min: 1.0,
             spike_pf: 20.0,
             spike_ms: 150.0,
         }
