@@ -182,6 +182,25 @@ impl MocapEmulator {
         self.segments.len() - 1
     }
 
+    /// Every marker's centre and facing in the limb frame at `pose`: the facing is the
+    /// deformed mesh's normal around the marker's vertex (folds included), and the centre
+    /// sits [`MocapSpec::marker_height_mm`] out along it, as a sphere on its base does.
+    pub fn markers_local(&self, pose: &Pose) -> Vec<(V3, V3)> {
+        self.marker_vertices
+            .iter()
+            .zip(&self.vertex_triangles)
+            .map(|(&v, triangles)| {
+                let p = pose.vertices[v as usize];
+                let n = normalize(triangles.iter().fold([0.0; 3], |acc, tri| {
+                    let [a, b, c] = tri.map(|k| pose.vertices[k as usize]);
+                    add(acc, cross(sub(b, a), sub(c, a)))
+                }));
+                let n = if norm(n) > 0.0 { n } else { pose.normals[v as usize] };
+                (add(p, scale(n, self.spec.marker_height_mm)), n)
+            })
+            .collect()
+    }
+
     /// Whether enough cameras see a marker at `p` (room) facing `n`, past `blockers`.
     fn seen(&self, p: V3, n: V3, blockers: &[crate::geom::Capsule]) -> bool {
         let cos_max = self.spec.max_view_deg.to_radians().cos();
@@ -206,17 +225,8 @@ impl MocapEmulator {
         let t = pose.t_s;
         let rt = pose.limb_to_room;
         let blockers: Vec<_> = pose.occluders.iter().map(|c| c.transformed(&rt)).collect();
-        let mut room = Vec::with_capacity(self.markers.len());
-        for (i, &v) in self.marker_vertices.iter().enumerate() {
-            let p = pose.vertices[v as usize];
-            // The marker's facing from the deformed mesh around it (folds included).
-            let n = normalize(self.vertex_triangles[i].iter().fold([0.0; 3], |acc, tri| {
-                let [a, b, c] = tri.map(|k| pose.vertices[k as usize]);
-                add(acc, cross(sub(b, a), sub(c, a)))
-            }));
-            let n = if norm(n) > 0.0 { n } else { pose.normals[v as usize] };
-            room.push((rt.apply(p), rt.rotate(n)));
-        }
+        let room: Vec<(V3, V3)> =
+            self.markers_local(pose).into_iter().map(|(p, n)| (rt.apply(p), rt.rotate(n))).collect();
         for (i, &(p, n)) in room.iter().enumerate() {
             if t >= self.markers[i].next_dropout {
                 let length = exp_sample(&mut self.rng, self.spec.dropout_s);

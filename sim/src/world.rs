@@ -307,7 +307,7 @@ impl World {
             }
             self.push(WorldEvent::Natnet { host_time_ns: at, bytes, frame_number });
         }
-        let markers_local = self.scenario.marker_vertices.iter().map(|&v| pose.vertices[v as usize]).collect();
+        let markers_local = self.mocap.markers_local(&pose).into_iter().map(|(p, _)| p).collect();
         self.history.push_back(Snapshot { t_ns: exposure, ratios, vertices: pose.vertices, drive: pose.drive.clone() });
         while self.history.front().is_some_and(|s| s.t_ns + 1_000_000_000 < exposure) {
             self.history.pop_front();

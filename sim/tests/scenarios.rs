@@ -140,3 +140,42 @@ fn the_biceps_elbow_bends_the_sheets_distal_end_and_nothing_else() {
     assert!(distal_moved > 20.0, "the distal end moved only {distal_moved} mm");
     assert!(proximal_off < 1e-6, "the proximal half moved off radial by {proximal_off}");
 }
+
+/// A marker's centre sits its height out along the surface's normal: straight up on the
+/// table, radially out on a limb, and along the deformed normal when the sheet bends.
+#[test]
+fn markers_sit_their_height_above_the_surface_along_its_normal() {
+    use stretchcap_sim::scenario::spec::MARKER_HEIGHT_MM;
+    let (poke, _) = common::scenario("poke", 1, 10.0);
+    let mocap = stretchcap_sim::MocapEmulator::new(&poke.spec.mocap, &poke.mesh, &poke.marker_vertices, 0, 1);
+    let pose = poke.pose(0.0);
+    for ((p, n), &v) in mocap.markers_local(&pose).iter().zip(&poke.marker_vertices) {
+        let q = pose.vertices[v as usize];
+        assert!((p[2] - q[2] - MARKER_HEIGHT_MM).abs() < 1e-9 && (p[0] - q[0]).abs() < 1e-9, "{p:?} over {q:?}");
+        assert!((n[2] - 1.0).abs() < 1e-9);
+    }
+    let (elbow, _) = common::scenario("elbow", 1, 10.0);
+    let radius = elbow.mesh.circumference.unwrap() / std::f64::consts::TAU;
+    let mocap = stretchcap_sim::MocapEmulator::new(&elbow.spec.mocap, &elbow.mesh, &elbow.marker_vertices, 0, 1);
+    let seated = stretchcap_sim::Pose { vertices: elbow.seated(), ..elbow.pose(0.0) };
+    for (p, _) in mocap.markers_local(&seated) {
+        let r = p[0].hypot(p[1]);
+        // The mesh's facets sit a little inside the circle through their vertices.
+        assert!((r - radius - MARKER_HEIGHT_MM).abs() < 0.5, "{r} from the axis, radius {radius}");
+    }
+    let mut worst: f64 = 0.0;
+    for k in 0..200 {
+        let pose = elbow.pose(k as f64 * 0.05);
+        let d: f64 = mocap
+            .markers_local(&pose)
+            .iter()
+            .zip(&elbow.marker_vertices)
+            .map(|((p, _), &v)| {
+                let q = pose.vertices[v as usize];
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            })
+            .fold(0.0, f64::max);
+        worst = worst.max((d - MARKER_HEIGHT_MM).abs());
+    }
+    assert!(worst < 1e-9, "over 10 s of bending every centre is its height from its vertex: {worst}");
+}

@@ -263,6 +263,10 @@ impl Default for SensorSpec {
     }
 }
 
+/// A 9.5 mm OptiTrack marker (the size the NatNet frames report) on a 1.5 mm base:
+/// 4.75 + 1.5 mm.
+pub const MARKER_HEIGHT_MM: f64 = 9.5 / 2.0 + 1.5;
+
 /// The optical mocap system.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -271,6 +275,9 @@ pub struct MocapSpec {
     pub rate_hz: f64,
     /// Position noise per axis (σ), mm.
     pub noise_mm: f64,
+    /// Height of a marker's centre above the sensor's surface (its radius plus its base),
+    /// mm: what the cameras see sits out along the surface's normal.
+    pub marker_height_mm: f64,
     /// Cameras needed to reconstruct a marker.
     pub min_cameras: usize,
     /// Largest angle between a marker's surface normal and a camera's direction at which
@@ -300,6 +307,7 @@ impl Default for MocapSpec {
         MocapSpec {
             rate_hz: 240.0,
             noise_mm: 0.2,
+            marker_height_mm: MARKER_HEIGHT_MM,
             min_cameras: 2,
             max_view_deg: 80.0,
             dropouts_per_min: 4.0,
