@@ -156,7 +156,14 @@ fn a_short_predictor_study_writes_its_table_with_the_command() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let table = std::fs::read_to_string(&md).unwrap();
-    assert!(table.contains("Made by `stretchcap study predictors --scenarios wrist"), "{table}");
+    assert!(table.starts_with("Made by `stretchcap study predictors --scenarios wrist"), "{table}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(md.with_extension("json")).unwrap()).unwrap();
+    assert!(json["command"].as_str().unwrap().starts_with("stretchcap study predictors --scenarios wrist"));
+    let models: Vec<&str> = json["rows"].as_array().unwrap().iter().map(|r| r["model"].as_str().unwrap()).collect();
+    assert_eq!(models, ["linear", "mlp"]);
+    assert_eq!(json["rows"][1]["hidden"], "32,32");
+    assert!(json["rows"][0]["mean_mm"].as_f64().unwrap() > 0.0);
     let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| wrist |")).collect();
     assert_eq!(rows.len(), 2, "{table}");
     for (row, model) in rows.iter().zip(["linear", "mlp"]) {

@@ -55,6 +55,11 @@ pub struct WorldSpec {
     /// Put the sensor on shifted along the limb axis by this much, mm.
     #[cfg_attr(feature = "clap", arg(long))]
     pub shift: Option<f64>,
+    /// Which donning the take is of: 0 puts the sheet on as the scenario writes; any other
+    /// number puts it on anew, drawn around that with the scenario's `[placement]` spreads
+    /// (the same number, the same donning).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 0))]
+    pub donning: u64,
     /// Probability that a serial byte is corrupted.
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.0))]
     pub corrupt: f64,
@@ -119,6 +124,7 @@ impl WorldSpec {
             range: None,
             rotate: None,
             shift: None,
+            donning: 0,
             corrupt: 0.0,
             drop: 0.0,
             reset_at: Vec::new(),
@@ -158,6 +164,9 @@ impl WorldSpec {
         }
         if let Some(r) = self.rotate {
             spec.placement.rotate_deg = r;
+        }
+        if self.donning != 0 {
+            spec.placement.donning = self.donning;
         }
         if let Some(s) = self.shift {
             spec.placement.shift_mm[0] = s;

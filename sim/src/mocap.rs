@@ -100,7 +100,9 @@ pub struct MocapEmulator {
     next_swap_s: f64,
 }
 
-/// The default camera rig, room frame, mm.
+/// The default camera rig, room frame, mm: the paper's 8 cameras, four high on the truss
+/// (2.4 m) and four low on tripods (0.4 m), interleaved on a 2.5 m ring, so that a limb's
+/// markers are seen from above and from below.
 pub fn default_cameras() -> Vec<V3> {
     let ring = |n: usize, height: f64, phase: f64| {
         (0..n).map(move |k| {
@@ -108,7 +110,7 @@ pub fn default_cameras() -> Vec<V3> {
             [2500.0 * a.cos(), 2500.0 * a.sin(), height]
         })
     };
-    ring(8, 2400.0, TAU / 16.0).collect()
+    ring(4, 2400.0, TAU / 16.0).chain(ring(4, 400.0, TAU / 16.0 + TAU / 8.0)).collect()
 }
 
 fn exp_sample(rng: &mut ChaCha8Rng, mean: f64) -> f64 {

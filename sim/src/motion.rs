@@ -47,6 +47,12 @@ impl SmoothSignal {
             (None, None) => 0.0,
         }
     }
+
+    /// Where the signal is at `t_s` within the span of its keyframes, 0 to 1 (0 when flat).
+    pub fn fraction(&self, t_s: f64) -> f64 {
+        let (lo, hi) = self.keys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), k| (l.min(k.1), h.max(k.1)));
+        if hi > lo { ((self.value(t_s) - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.0 }
+    }
 }
 
 #[cfg(test)]

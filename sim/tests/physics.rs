@@ -117,8 +117,8 @@ fn fringing_makes_a_stretched_cell_read_below_eq7_and_a_compressed_one_above() {
     let n = layout.cells.len();
     for (r, above) in [(2.0, false), (0.6, true)] {
         let seen = p.seen_pf(&vec![r; n], 0.0);
-        for c in 0..n {
-            let ratio = seen[c] / (p.rest_pf()[c] * r);
+        for (c, (s, c0)) in seen.iter().zip(p.rest_pf()).enumerate() {
+            let ratio = s / (c0 * r);
             assert!((ratio > 1.0) == above && (ratio - 1.0).abs() < 0.1, "cell {c} at r = {r}: {ratio}");
         }
     }

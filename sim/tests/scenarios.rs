@@ -106,10 +106,13 @@ fn the_folded_elbow_hides_its_inside_markers() {
 
 /// The biceps' elbow bends only the sheet's distal end: at a strong flexion the vertices
 /// there have moved far from their seat, while on the proximal half the bulge only pushes
-/// the skin out from the axis and shortens it along the arm by at most 4 %.
+/// the skin out from the axis and shortens it along the arm by at most 4 % (the sheet held
+/// where it was put on: sliding would move it on top of that).
 #[test]
 fn the_biceps_elbow_bends_the_sheets_distal_end_and_nothing_else() {
-    let (s, _) = common::scenario("biceps", 5, 90.0);
+    let (mut spec, layout, mesh) = common::load("biceps");
+    spec.placement.slide_mm = 0.0;
+    let s = stretchcap_sim::Scenario::new(spec, &layout, mesh, 5, 90.0).unwrap();
     let seated = s.seated();
     let (mut frames, mut distal_moved, mut proximal_off) = (0, f64::INFINITY, 0.0_f64);
     for k in 0..=900 {
@@ -178,4 +181,66 @@ fn markers_sit_their_height_above_the_surface_along_its_normal() {
         worst = worst.max((d - MARKER_HEIGHT_MM).abs());
     }
     assert!(worst < 1e-9, "over 10 s of bending every centre is its height from its vertex: {worst}");
+}
+
+/// A slid sheet reads the tissue under its new place: at every instant the sliding sheet's
+/// mesh is the one a sheet put on that far along and around would have, without sliding.
+#[test]
+fn a_slid_sheet_is_a_sheet_put_on_where_it_slid_to() {
+    let (spec, layout, mesh) = common::load("elbow");
+    let sliding = stretchcap_sim::Scenario::new(spec.clone(), &layout, mesh.clone(), 3, 20.0).unwrap();
+    let radius = mesh.circumference.unwrap() / std::f64::consts::TAU;
+    let mut largest: f64 = 0.0;
+    for k in 0..20 {
+        let t = k as f64;
+        let (along, around) = sliding.slide_mm(t);
+        largest = largest.max(along.hypot(around));
+        let mut fixed = spec.clone();
+        fixed.placement.slide_mm = 0.0;
+        fixed.placement.shift_mm[0] += along;
+        fixed.placement.rotate_deg += (around / radius).to_degrees();
+        let there = stretchcap_sim::Scenario::new(fixed, &layout, mesh.clone(), 3, 20.0).unwrap();
+        let (a, b) = (sliding.pose(t), there.pose(t));
+        for (p, q) in a.vertices.iter().zip(&b.vertices) {
+            let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            assert!(d < 1e-6, "t = {t}: {d} mm apart");
+        }
+        let ratios = |p: &stretchcap_sim::Pose| mesh.cell_capacitance_ratios(&p.vertices);
+        assert_eq!(ratios(&a).len(), ratios(&b).len());
+    }
+    assert!(largest > 0.5 && largest <= spec.placement.slide_mm + 1e-9, "slid {largest} mm at most");
+}
+
+/// Donning 0 is the placement as written; any other donning is drawn around it, the same
+/// for the same number, with the spreads the scenario gives.
+#[test]
+fn each_donning_is_its_own_placement_drawn_with_the_written_spreads() {
+    use stretchcap_sim::scenario::donned;
+    let (spec, _, _) = common::load("wrist");
+    let p = &spec.placement;
+    assert_eq!(donned(p), *p);
+    let at = |k: u64| donned(&stretchcap_sim::scenario::spec::PlacementSpec { donning: k, ..p.clone() });
+    assert_eq!(at(4), at(4));
+    assert_ne!(at(4), at(5));
+    let draws: Vec<_> = (1..=2000).map(at).collect();
+    let sd = |f: &dyn Fn(&stretchcap_sim::scenario::spec::PlacementSpec) -> f64| {
+        let v: Vec<f64> = draws.iter().map(f).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    assert!((sd(&|d| d.rotate_deg) / p.donning_rotate_deg - 1.0).abs() < 0.08);
+    assert!((sd(&|d| d.shift_mm[0]) / p.donning_shift_mm - 1.0).abs() < 0.08);
+    assert!((sd(&|d| d.prestretch) / p.donning_prestretch - 1.0).abs() < 0.08);
+}
+
+/// A sheet put on 3 % tighter than its size is stretched round the limb at its seat: every
+/// cell's eq.-7 ratio is 1.03² before anything moves.
+#[test]
+fn a_prestretched_sheet_reads_its_prestretch_at_the_seat() {
+    let (mut spec, layout, mesh) = common::load("elbow");
+    spec.placement.prestretch = 0.03;
+    let s = stretchcap_sim::Scenario::new(spec, &layout, mesh.clone(), 1, 5.0).unwrap();
+    for (c, r) in mesh.cell_capacitance_ratios(&s.seated()).iter().enumerate() {
+        assert!((r - 1.03_f64.powi(2)).abs() < 0.01, "cell {c}: {r}");
+    }
 }

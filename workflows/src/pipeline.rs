@@ -12,35 +12,56 @@ use stretchcap_schemas::StreamRecord;
 use stretchcap_schemas::streams::{LabeledFrame, TruthTrack};
 use stretchcap_sessions::{Manifest, StreamReader, stream_names};
 
+/// One simulated, labeled take a study trains or tests on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TakeSpec {
+    /// The shipped scenario (or scenario file).
+    pub scenario: String,
+    /// The take's seed.
+    pub seed: u64,
+    /// Its length, s.
+    pub duration_s: f64,
+    /// Which donning of the sheet it is (0: as the scenario writes).
+    pub donning: u64,
+    /// Whether the labeler fills missing markers from its proxy.
+    pub fill: bool,
+}
+
+impl TakeSpec {
+    /// Take `seed` of `scenario`, `duration_s` long, of the written donning, filled.
+    pub fn new(scenario: &str, seed: u64, duration_s: f64) -> TakeSpec {
+        TakeSpec { scenario: scenario.to_string(), seed, duration_s, donning: 0, fill: true }
+    }
+}
+
 /// Whether `dir` holds a labeled simulation of the world `world` describes (the same
-/// scenario file content, layout, seed, duration, board and faults).
-fn is_prepared(dir: &Path, world: &serde_json::Value) -> bool {
+/// scenario file content, layout, seed, duration, board and faults), labeled with `fill`.
+fn is_prepared(dir: &Path, world: &serde_json::Value, fill: bool) -> bool {
     let Ok(m) = Manifest::read(dir) else { return false };
     let c = &m.config;
     ["kind", "scenario", "seed", "duration_s", "layout_toml", "board", "faults"].iter().all(|k| c[k] == world[k])
-        && m.derived.contains_key("label")
+        && m.derived.get("label").is_some_and(|l| l["settings"]["fill"].as_bool() == Some(fill))
         && stream_names(dir).is_ok_and(|s| s.contains(LabeledFrame::STREAM))
 }
 
-/// A labeled simulated session of `scenario` in `dir`: reused when one of the same world
-/// (scenario file, seed, duration, board) is there (unless `fresh`), otherwise simulated and
-/// labeled (with filling) anew.
-pub fn prepare_session(
-    scenario: &str,
-    seed: u64,
-    duration_s: f64,
-    dir: &Path,
-    fresh: bool,
-    observer: &dyn Observer,
-) -> crate::Result<PathBuf> {
+/// A labeled simulated session of `take` in `dir`: reused when one of the same world
+/// (scenario file, donning, seed, duration, board) labeled the same way is there (unless
+/// `fresh`), otherwise simulated and labeled anew.
+pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn Observer) -> crate::Result<PathBuf> {
     let d = dir.display().to_string();
-    let world = WorldSpec { seed, duration: Some(duration_s), ..WorldSpec::shipped(scenario) };
-    if !fresh && is_prepared(dir, &world.build()?.config_json()) {
+    let scenario = &take.scenario;
+    let world = WorldSpec {
+        seed: take.seed,
+        duration: Some(take.duration_s),
+        donning: take.donning,
+        ..WorldSpec::shipped(scenario)
+    };
+    if !fresh && is_prepared(dir, &world.build()?.config_json(), take.fill) {
         return Ok(dir.to_path_buf());
     }
     let sim = SimulateSpec { world, out: dir.to_path_buf(), overwrite: true, no_c3d: true, json: false, quiet: true };
     simulate(&sim, &Quiet).with_context(|| format!("simulating {scenario} into {d}"))?;
-    let spec = LabelSpec { session: dir.to_path_buf(), fill: true, quiet: true, ..LabelSpec::default() };
+    let spec = LabelSpec { session: dir.to_path_buf(), fill: take.fill, quiet: true, ..LabelSpec::default() };
     if let Err(automatic) = label(&spec) {
         // The paper's own start: an operator matches the three frame markers' tracks by
         // hand. Here the simulator's truth plays the operator.

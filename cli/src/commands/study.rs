@@ -1,6 +1,9 @@
-//! `stretchcap study predictors|interpolation`: the paper's tables on simulated sessions.
+//! `stretchcap study predictors|sessions|interpolation`: the paper's tables on simulated
+//! sessions.
 
-use stretchcap_workflows::study::{InterpolationArgs, PredictorArgs, Studied, interpolation, predictors};
+use stretchcap_workflows::study::{
+    InterpolationArgs, PredictorArgs, SessionsArgs, Studied, interpolation, predictors, sessions_study,
+};
 
 use crate::progress::Bars;
 
@@ -9,6 +12,8 @@ use crate::progress::Bars;
 pub enum StudyCommand {
     /// MLP vs linear regression vs RBF SVR per scenario (the paper's Table 2).
     Predictors(PredictorArgs),
+    /// The MLP trained on one donning, tested in session and on new donnings (Sec. 6).
+    Sessions(SessionsArgs),
     /// The wrist MLP trained without the frames whose angle lies in [γ, β] (Table 3).
     Interpolation(InterpolationArgs),
 }
@@ -22,10 +27,14 @@ fn command_line() -> String {
 /// Runs a study and prints its table.
 pub fn run(cmd: StudyCommand) -> anyhow::Result<()> {
     let notes = Bars::new(false);
-    let Studied { markdown, path } = match cmd {
+    let Studied { markdown, path, json } = match cmd {
         StudyCommand::Predictors(mut a) => {
             a.common.command = command_line();
             predictors(&a, &notes)?
+        }
+        StudyCommand::Sessions(mut a) => {
+            a.common.command = command_line();
+            sessions_study(&a, &notes)?
         }
         StudyCommand::Interpolation(mut a) => {
             a.common.command = command_line();
@@ -33,6 +42,6 @@ pub fn run(cmd: StudyCommand) -> anyhow::Result<()> {
         }
     };
     println!("{markdown}");
-    println!("written to {}", path.display());
+    println!("written to {} and {}", path.display(), json.display());
     Ok(())
 }

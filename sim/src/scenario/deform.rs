@@ -267,6 +267,26 @@ impl Deformation {
         }
     }
 
+    /// How far the motion is through its range at `t`, for what moves with it (the sheet
+    /// sliding on the skin): 0 at rest, 1 at the take's fullest, negative for a twist the
+    /// other way. Table scenarios (poke, strings) hold the sheet in a frame: 0.
+    pub fn activity(&self, t: f64) -> f64 {
+        match self {
+            Deformation::Inflate { factor, .. } => factor.fraction(t),
+            Deformation::Bend { flexion, deviation, .. } => flexion.fraction(t).max(deviation.fraction(t) * 0.5),
+            Deformation::Twist { angle, max_deg, .. } => {
+                if *max_deg > 0.0 {
+                    (angle.value(t) / max_deg).clamp(-1.0, 1.0)
+                } else {
+                    0.0
+                }
+            }
+            Deformation::Bulge { height, elbow: None, .. } => height.fraction(t),
+            Deformation::Bulge { elbow: Some(e), .. } => e.flexion.fraction(t),
+            Deformation::Poke { .. } | Deformation::Strings { .. } => 0.0,
+        }
+    }
+
     /// The driving values at time `t` (joint angles, heights, pulls).
     pub fn drive(&self, t: f64) -> Vec<f64> {
         match self {

@@ -10,15 +10,16 @@ pub mod mount;
 pub mod spec;
 pub mod stretch;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use stretchcap_sensor::{Layout, SensorMesh, Topology};
 
 use crate::geom::{Capsule, M3, Rigid, V3, axis_angle, mul_m};
 use crate::motion::SmoothSignal;
 use deform::{Deformation, Extent, Placed};
 use mount::{Mount, MountError, Seat};
-use spec::{DeformationSpec, LimbSpec, ScenarioSpec};
+use spec::{DeformationSpec, LimbSpec, PlacementSpec, ScenarioSpec};
 
 /// Why a scenario cannot be built for a layout.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -122,6 +123,58 @@ pub struct Scenario {
     extent: Extent,
     deformation: Deformation,
     rigid: RigidMotion,
+    slide: Option<Slide>,
+}
+
+/// The sheet sliding on the skin: a share that follows the motion and a slow wander.
+#[derive(Clone, Debug, PartialEq)]
+struct Slide {
+    /// mm along the limb and around it at full activity.
+    follow: [f64; 2],
+    /// The wander along and around, mm.
+    wander: [SmoothSignal; 2],
+}
+
+impl Slide {
+    /// `slide_mm` split between following the motion (70 %) and wandering (30 %); the
+    /// direction it follows in is the donning's (drawn from `donning_rng`).
+    fn new(slide_mm: f64, duration_s: f64, donning_rng: &mut ChaCha8Rng, rng: &mut ChaCha8Rng) -> Option<Slide> {
+        if !(slide_mm > 0.0 && slide_mm.is_finite()) {
+            return None;
+        }
+        let angle = donning_rng.random_range(0.0..std::f64::consts::TAU);
+        let follow = [0.7 * slide_mm * angle.cos(), 0.7 * slide_mm * angle.sin()];
+        let w = 0.3 * slide_mm;
+        let wander = [(); 2].map(|_| SmoothSignal::new(rng, duration_s, 8.0, -w, w, 0.0));
+        Some(Slide { follow, wander })
+    }
+
+    /// How far the sheet has slid at `t` when the motion's activity is `a`: (along, around), mm.
+    fn at(&self, t: f64, a: f64) -> (f64, f64) {
+        (self.follow[0] * a + self.wander[0].value(t), self.follow[1] * a + self.wander[1].value(t))
+    }
+}
+
+/// The placement of donning `placement.donning`: the written one for 0, else drawn around
+/// it from the donning's own seed, so every take of one donning shares it.
+pub fn donned(placement: &PlacementSpec) -> PlacementSpec {
+    if placement.donning == 0 {
+        return placement.clone();
+    }
+    let mut rng = donning_rng(placement.donning);
+    let mut g = || rng.sample::<f64, _>(StandardNormal);
+    PlacementSpec {
+        rotate_deg: placement.rotate_deg + placement.donning_rotate_deg * g(),
+        shift_mm: [placement.shift_mm[0] + placement.donning_shift_mm * g(), placement.shift_mm[1]],
+        prestretch: placement.prestretch + placement.donning_prestretch * g(),
+        ..placement.clone()
+    }
+}
+
+fn donning_rng(donning: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(donning ^ 0x646f_6e6e_696e_6721);
+    rng.set_stream(7);
+    rng
 }
 
 fn kind_name(d: &DeformationSpec) -> &'static str {
@@ -156,7 +209,8 @@ impl Scenario {
         if spec.motion.mean_interval_s.is_nan() || spec.motion.mean_interval_s <= 0.0 {
             return Err(value("motion.mean_interval_s", "must be positive".into()));
         }
-        let mount = Mount::new(layout, &spec.limb, &spec.placement)
+        let placement = donned(&spec.placement);
+        let mount = Mount::new(layout, &spec.limb, &placement)
             .map_err(|source| ScenarioError::Mount { scenario: name.clone(), source })?;
         let on_limb = mount.radius.is_some();
         let needs_limb = !matches!(spec.deformation, DeformationSpec::Poke { .. } | DeformationSpec::Strings { .. });
@@ -181,6 +235,9 @@ impl Scenario {
         let deformation = Deformation::new(&spec.deformation, &spec.motion, &extent, duration_s, &mut rng);
         rng.set_stream(2);
         let rigid = RigidMotion::new(&spec.limb, on_limb, duration_s, &mut rng);
+        rng.set_stream(8);
+        let mut sliding = donning_rng(placement.donning);
+        let slide = if on_limb { Slide::new(placement.slide_mm, duration_s, &mut sliding, &mut rng) } else { None };
         let marker_vertices = layout.markers.iter().map(|&c| mesh.cell_center[c]).collect();
         Ok(Scenario {
             spec,
@@ -192,6 +249,7 @@ impl Scenario {
             extent,
             deformation,
             rigid,
+            slide,
         })
     }
 
@@ -202,7 +260,14 @@ impl Scenario {
 
     /// The world at `t_s` seconds into the take.
     pub fn pose(&self, t_s: f64) -> Pose {
-        let placed: Vec<Placed> = self.deformation.apply(&self.seats, &self.extent, t_s);
+        let placed: Vec<Placed> = match &self.slide {
+            Some(slide) => {
+                let (along, around) = slide.at(t_s, self.deformation.activity(t_s));
+                let slid: Vec<Seat> = self.seats.iter().map(|s| s.slid(along, around)).collect();
+                self.deformation.apply(&slid, &self.extent, t_s)
+            }
+            None => self.deformation.apply(&self.seats, &self.extent, t_s),
+        };
         Pose {
             t_s,
             vertices: placed.iter().map(|p| p.position).collect(),
@@ -211,6 +276,11 @@ impl Scenario {
             occluders: self.deformation.occluders(&self.extent, t_s),
             drive: self.deformation.drive(t_s),
         }
+    }
+
+    /// How far the sheet has slid on the skin at `t_s`: (along the limb, around it), mm.
+    pub fn slide_mm(&self, t_s: f64) -> (f64, f64) {
+        self.slide.as_ref().map_or((0.0, 0.0), |s| s.at(t_s, self.deformation.activity(t_s)))
     }
 
     /// The vertices at the undeformed seat (the sensor put on, nothing moved), limb frame.

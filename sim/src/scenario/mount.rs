@@ -38,6 +38,15 @@ impl Seat {
         }
     }
 
+    /// The seat moved over the skin by `along` mm along the limb and `around` mm around it
+    /// (a sheet sliding); a seat on a table stays.
+    pub fn slid(&self, along: f64, around: f64) -> Seat {
+        match *self {
+            Seat::Limb { theta, z, radius } => Seat::Limb { theta: theta + around / radius, z: z + along, radius },
+            table => table,
+        }
+    }
+
     /// The outward (away from the limb, or up from the table) unit normal.
     pub fn normal(&self) -> V3 {
         match *self {
@@ -61,6 +70,9 @@ pub enum MountError {
     /// A radius that is not a positive number.
     #[error("limb.radius_mm must be positive, got {0}")]
     Radius(f64),
+    /// A pre-stretch no sheet survives.
+    #[error("placement.prestretch must lie between -0.5 and 1 (a sheet stretched to 0.5-2 times its size), got {0}")]
+    Prestretch(f64),
 }
 
 /// The seat of every flat-plane point of a layout.
@@ -73,6 +85,8 @@ pub struct Mount {
     pub radius: Option<f64>,
     rotate: f64,
     shift: [f64; 2],
+    /// Circumferential stretch of the seated sheet, 1 + pre-stretch.
+    hoop: f64,
 }
 
 impl Mount {
@@ -81,12 +95,16 @@ impl Mount {
         let (lo, hi) = bounds(&layout.outline);
         let x_mid = 0.5 * (lo[0] + hi[0]);
         let y_mid = 0.5 * (lo[1] + hi[1]);
+        let hoop = 1.0 + placement.prestretch;
+        if !(hoop > 0.5 && hoop < 2.0) {
+            return Err(MountError::Prestretch(placement.prestretch));
+        }
         let radius = match (layout.topology, limb.radius_mm) {
-            (Topology::Cylinder { x_min, x_max }, _) => Some((x_max - x_min) / TAU),
+            (Topology::Cylinder { x_min, x_max }, _) => Some((x_max - x_min) * hoop / TAU),
             (Topology::Flat | Topology::Wrapped { .. }, Some(r)) if r.is_nan() || r <= 0.0 || !r.is_finite() => {
                 return Err(MountError::Radius(r));
             }
-            (Topology::Flat | Topology::Wrapped { .. }, Some(r)) if hi[0] - lo[0] > TAU * r => {
+            (Topology::Flat | Topology::Wrapped { .. }, Some(r)) if (hi[0] - lo[0]) * hoop > TAU * r => {
                 return Err(MountError::Overlap { width: hi[0] - lo[0], radius: r });
             }
             (Topology::Flat | Topology::Wrapped { .. }, r) => r,
@@ -98,6 +116,7 @@ impl Mount {
             radius,
             rotate: placement.rotate_deg.to_radians(),
             shift: placement.shift_mm,
+            hoop,
         })
     }
 
@@ -110,7 +129,7 @@ impl Mount {
                 radius,
             },
             (_, Some(radius)) => Seat::Limb {
-                theta: (p[0] - self.x_mid) / radius + self.rotate,
+                theta: (p[0] - self.x_mid) * self.hoop / radius + self.rotate,
                 z: p[1] - self.y_mid + self.shift[0],
                 radius,
             },

@@ -189,14 +189,46 @@ impl Default for LimbSpec {
     }
 }
 
-/// How the sensor was put on: a session-to-session offset.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// How the sensor was put on, and how it moves on the skin during a take.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlacementSpec {
     /// Rotation about the limb axis (or the table normal), degrees.
     pub rotate_deg: f64,
     /// Shift along the limb axis (or the table's x, y), mm.
     pub shift_mm: [f64; 2],
+    /// Circumferential pre-stretch of a sheet on a limb (0.02: 2 % tighter than its own
+    /// size), so that the seated sheet is already stretched.
+    pub prestretch: f64,
+    /// Which donning this is: 0 is the placement as written; any other number puts the
+    /// sheet on anew, its rotation, shift and pre-stretch drawn around the written ones
+    /// with the spreads below (the same number, the same donning).
+    pub donning: u64,
+    /// Spread (σ) of a new donning's rotation, degrees.
+    pub donning_rotate_deg: f64,
+    /// Spread (σ) of a new donning's shift along the limb, mm.
+    pub donning_shift_mm: f64,
+    /// Spread (σ) of a new donning's pre-stretch.
+    pub donning_prestretch: f64,
+    /// How far the sheet slides on the skin during a take, mm: it follows the motion
+    /// (pulled toward the joint as it flexes, round as it twists) and wanders a little. 0
+    /// keeps it where it was put on. Only sheets on a limb slide.
+    pub slide_mm: f64,
+}
+
+impl Default for PlacementSpec {
+    fn default() -> Self {
+        PlacementSpec {
+            rotate_deg: 0.0,
+            shift_mm: [0.0, 0.0],
+            prestretch: 0.0,
+            donning: 0,
+            donning_rotate_deg: 5.0,
+            donning_shift_mm: 5.0,
+            donning_prestretch: 0.02,
+            slide_mm: 3.0,
+        }
+    }
 }
 
 /// The sensor's physics: eq. 7 and the ways a real sensor departs from it. Sources are in
@@ -310,8 +342,8 @@ impl Default for MocapSpec {
             marker_height_mm: MARKER_HEIGHT_MM,
             min_cameras: 2,
             max_view_deg: 80.0,
-            dropouts_per_min: 4.0,
-            dropout_s: 0.15,
+            dropouts_per_min: 8.0,
+            dropout_s: 0.05,
             ghosts_per_s: 0.2,
             ghost_s: 0.3,
             swaps_per_min: 0.2,
