@@ -123,19 +123,27 @@ fn clocks_and_synchronized_markers_match_the_truth() {
         let t = mfit.host_ns(*device_us).round().max(0.0) as u64;
         tracks.push(t, f.labeled_markers.iter().map(|m| (m.id, m.position.map(|v| v * 1e3))).collect());
     }
+    // Where the true marker centres are: on their bases above the sheet.
+    let centres = stretchcap_sim::MocapEmulator::new(
+        &truth_scenario.spec.mocap,
+        &truth_scenario.mesh,
+        &truth_scenario.marker_vertices,
+        0,
+        0,
+    );
     // Each round's instant (the midpoint, on the board clock) mapped to host time; sampled.
     let (mut sum, mut n) = (0.0, 0usize);
     for c in rounds.iter().filter(|c| c.host_time_ns.0 > 5_000_000_000) {
         let t = bfit.host_ns(c.device_time_us.0 as f64).round() as u64;
         let Some(sample) = tracks.sample(t) else { continue };
         let pose = truth_scenario.pose(t as f64 * 1e-9);
+        let centres = centres.markers_local(&pose);
         for (_, p) in &sample.markers {
-            // The nearest true marker (ghosts are far from all of them and skipped).
-            let best = truth_scenario
-                .marker_vertices
+            // The nearest true marker centre (ghosts are far from all of them and skipped).
+            let best = centres
                 .iter()
-                .map(|&v| {
-                    let q = pose.limb_to_room.apply(pose.vertices[v as usize]);
+                .map(|&(c, _)| {
+                    let q = pose.limb_to_room.apply(c);
                     ((q[0] - f64::from(p[0])).powi(2)
                         + (q[1] - f64::from(p[1])).powi(2)
                         + (q[2] - f64::from(p[2])).powi(2))

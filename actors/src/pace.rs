@@ -25,11 +25,34 @@ impl Pacer {
         Pacer { pace, take_start_ns, wall_start: tokio::time::Instant::now() }
     }
 
-    /// Waits until the event at host time `host_ns` is due.
+    /// Waits until the event at host time `host_ns` is due (tokio's timer: up to a
+    /// millisecond late).
     pub async fn wait_for(&self, host_ns: u64) {
-        if let Pace::RealTime(speed) = self.pace {
-            let offset_s = host_ns.saturating_sub(self.take_start_ns) as f64 * 1e-9 / speed.max(1e-6);
-            tokio::time::sleep_until(self.wall_start + std::time::Duration::from_secs_f64(offset_s)).await;
+        if let Some(due) = self.due(host_ns) {
+            tokio::time::sleep_until(due).await;
         }
+    }
+
+    /// Waits until the event at host time `host_ns` is due, to well under a millisecond:
+    /// tokio's timer wakes on whole milliseconds, which at a device rate commensurate with
+    /// them (100 Hz) makes every event late by the same fraction of one, a bias a real device
+    /// does not have. Sleeps to a millisecond before, then yields until due (at most ~1.5 ms
+    /// of wall time, so a paused test clock falls through to the plain sleep).
+    pub async fn wait_precisely_for(&self, host_ns: u64) {
+        let Some(due) = self.due(host_ns) else { return };
+        let early = due.checked_sub(std::time::Duration::from_millis(1)).unwrap_or(due);
+        tokio::time::sleep_until(early).await;
+        let bound = std::time::Instant::now() + std::time::Duration::from_micros(1500);
+        while tokio::time::Instant::now() < due && std::time::Instant::now() < bound {
+            tokio::task::yield_now().await;
+        }
+        tokio::time::sleep_until(due).await;
+    }
+
+    /// When the event at `host_ns` is due on tokio's clock (`None`: as fast as taken).
+    fn due(&self, host_ns: u64) -> Option<tokio::time::Instant> {
+        let Pace::RealTime(speed) = self.pace else { return None };
+        let offset_s = host_ns.saturating_sub(self.take_start_ns) as f64 * 1e-9 / speed.max(1e-6);
+        Some(self.wall_start + std::time::Duration::from_secs_f64(offset_s))
     }
 }

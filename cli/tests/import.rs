@@ -50,7 +50,7 @@ fn a_simulated_takes_c3d_imports_to_its_mocap_frames() {
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(imported.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["config"]["format"], "c3d");
-    assert_eq!(manifest["config"]["rate_hz"], 240.0);
+    assert_eq!(manifest["config"]["rate_hz"], 100.0);
 
     // An imported session has no layout: `label` asks for one, then labels it like any other.
     let i = imported.to_str().unwrap();

@@ -70,9 +70,9 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let cells = StreamReader::<CellFrame>::open(&out).unwrap().read_all().unwrap();
     let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
     let synced = StreamReader::<SyncedFrame>::open(&out).unwrap().read_all().unwrap();
-    // About 7 s at ~8 Hz and 240 Hz.
+    // About 7 s at ~8 Hz and 100 Hz.
     assert!(cells.len() >= 45, "{} cell frames", cells.len());
-    assert!(frames.len() >= 1400, "{} mocap frames", frames.len());
+    assert!(frames.len() >= 580, "{} mocap frames", frames.len());
     let good = synced.iter().filter(|f| f.quality == SyncQuality::Good).count();
     assert!(good >= 20, "{good} of {} synchronized frames good", synced.len());
     assert!(cells.iter().all(|c| c.cells_pf.len() == 92));
@@ -117,7 +117,10 @@ fn record_captures_the_emulators_through_pty_and_udp() {
         let true_us = tc.offset_us + world(last.host_time_ns.0) * 1e-3 * (1.0 + tc.drift_ppm * 1e-6);
         let err_ms = (last.device_time_us - true_us) * 1e-3;
         eprintln!("{source} clock: estimated device time off by {err_ms:.3} ms");
-        assert!(err_ms.abs() < 1.0, "{source} clock off by {err_ms} ms");
+        // The estimate cannot see the one-way latency (the emulated network's 0.375 ms at
+        // least, the loopback path, and across processes the take's start stamp): within
+        // 2 ms, a fifth of a frame at 100 Hz.
+        assert!(err_ms.abs() < 2.0, "{source} clock off by {err_ms} ms");
     }
 
     // Synchronized markers against the true markers at the same instant. The markers came

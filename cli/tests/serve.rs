@@ -139,10 +139,10 @@ fn serve_records_three_sessions_through_its_api_against_the_truth() {
         let cells = StreamReader::<CellFrame>::open(&out).unwrap().read_all().unwrap();
         let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
         let synced = StreamReader::<SyncedFrame>::open(&out).unwrap().read_all().unwrap();
-        // About 3 s at ~8 Hz and 240 Hz.
+        // About 3 s at ~8 Hz and 100 Hz.
         let complete = cells.iter().filter(|c| c.complete).count();
         assert!(complete >= 18, "{id}: {complete} complete cell frames");
-        assert!(frames.len() >= 600, "{id}: {} mocap frames", frames.len());
+        assert!(frames.len() >= 250, "{id}: {} mocap frames", frames.len());
         // Sessions follow each other on one warm connection: frame numbers only go up,
         // and within a session none is missing.
         let numbers: Vec<u64> = frames.iter().map(|f| f.frame.0).collect();

@@ -44,7 +44,7 @@ fn simulate_writes_a_complete_session_that_its_seed_reproduces() {
     simulate(&b, "4");
     simulate(&c, "5");
     let sim = &summary["simulation"];
-    assert_eq!(sim["mocap_frames"], 720);
+    assert_eq!(sim["mocap_frames"], 300, "3 s at the shipped 100 Hz");
     assert!(sim["rounds"].as_u64().unwrap() >= 20, "{sim}");
     assert!(sim["bytes_corrupted"].as_u64().unwrap() > 0);
     assert!(a.join("mocap.c3d").is_file());
@@ -73,7 +73,7 @@ fn simulate_writes_a_complete_session_that_its_seed_reproduces() {
     assert_eq!(rounds.len() as u64, sim["rounds"].as_u64().unwrap());
     assert!(rounds.iter().all(|r| r.model_pf.len() == 92 && r.vertices_mm.len() > 1000));
     let mocap = StreamReader::<TruthMocapFrame>::open(&a).unwrap().read_all().unwrap();
-    assert_eq!(mocap.len(), 720);
+    assert_eq!(mocap.len(), 300);
     assert!(mocap.iter().all(|f| f.markers_mm.len() == 21 && f.limb_to_room.len() == 12));
     let tracks = StreamReader::<TruthTrack>::open(&a).unwrap().read_all().unwrap();
     for f in &mocap {
@@ -197,7 +197,8 @@ fn udp_faults_are_absorbed_and_counted() {
     let (lost, dup, late) = (count("udp_lost"), count("udp_duplicated"), count("udp_reordered"));
     assert!(lost > 10 && dup > 10 && late > 10, "{lost} {dup} {late}");
     let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
-    assert_eq!(frames.len(), 8 * 240 - lost, "every frame not lost is kept once");
+    // 8 s at the shipped 100 Hz.
+    assert_eq!(frames.len(), 8 * 100 - lost, "every frame not lost is kept once");
     let numbers: std::collections::HashSet<u64> = frames.iter().map(|f| f.frame.0).collect();
     assert_eq!(numbers.len(), frames.len(), "no duplicate survives");
     let events = StreamReader::<PipelineEvent>::open(&out).unwrap().read_all().unwrap();

@@ -113,7 +113,7 @@ impl NatNetServer {
         loop {
             let next_due = async {
                 match &pending {
-                    Some(e) => pacer.wait_for(e.host_time_ns()).await,
+                    Some(e) => pacer.wait_precisely_for(e.host_time_ns()).await,
                     None => std::future::pending::<()>().await,
                 }
             };

@@ -111,6 +111,6 @@ async fn the_mocap_emulator_answers_nat_connect_and_streams_frames_over_udp() {
     let stats = serve.await.unwrap().unwrap();
     assert_eq!(stats.connects, 1);
     assert_eq!(got, expected, "every datagram arrives as sent");
-    let Packet::Frame(f) = natnet::decode_packet(&got[100], config.version).unwrap() else { panic!() };
-    assert_eq!(f.frame_number, 100);
+    let Packet::Frame(f) = natnet::decode_packet(&got[50], config.version).unwrap() else { panic!() };
+    assert_eq!(f.frame_number, 50);
 }

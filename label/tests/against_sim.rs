@@ -220,7 +220,7 @@ fn corrections_split_pin_and_reject_and_frames_are_kept_or_filled() {
 fn online_labels_tracks_as_they_appear() {
     use stretchcap_label::online::{OnlineLabeler, OnlineParams};
     for name in ["elbow", "wrist"] {
-        let (model, frames, truth) = take(name, 11, 60.0);
+        let (model, frames, truth) = take(name, 11, 100.0);
         let mut online =
             OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), OnlineParams::default());
         let (mut right, mut wrong, mut marker_obs) = (0usize, 0usize, 0usize);
@@ -256,12 +256,13 @@ fn online_labels_tracks_as_they_appear() {
             "{name} online: {right_pct:.2} % of marker observations labeled when they arrived, {wrong_pct:.3} % wrong; pieces decided a median {median} frames after they appeared"
         );
         // The first frames of each piece arrive before it is decided, so fewer are labeled
-        // live than in a batch; none may be wrong.
-        assert!(right_pct > 97.0, "{name}: {right_pct} %");
+        // live than in a batch; none may be wrong. At the paper's 9 track breaks per marker
+        // per minute and 100 Hz, a piece lasts ~650 frames and its first 24 wait: ~93 %.
+        assert!(right_pct > 90.0, "{name}: {right_pct} %");
         assert!(wrong_pct <= 0.1, "{name}: {wrong_pct} % wrong");
         assert!(median <= 240, "{name}: median decision after {median} frames");
         // Bounded memory: at most two windows of frames, and about a window of observations
-        // per marker, held at any time of the 14,400-frame take.
+        // per marker, held at any time of the 10,000-frame take (100 s at 100 Hz).
         let window = OnlineParams::default().window;
         let markers = frames.iter().map(|f| f.markers.len()).max().unwrap_or(0);
         eprintln!("{name} online: at most {most_frames} frames and {most_obs} observations held");
@@ -312,7 +313,7 @@ fn a_take_without_an_automatic_start_is_labeled_from_three_pinned_frame_markers(
 fn online_labeling_without_an_anchor_holds_a_window_not_the_take() {
     use stretchcap_label::online::{OnlineLabeler, OnlineParams};
     // The 3×2 sensor's frame triangle fits more than one way: online, no anchor comes.
-    let (model, frames, _) = take("strings", 2, 40.0);
+    let (model, frames, _) = take("strings", 2, 80.0);
     let params = OnlineParams::default();
     let mut online = OnlineLabeler::new(Labeler::new(model, LabelParams::default()).unwrap(), params);
     let (mut most_frames, mut most_obs, mut unresolved) = (0, 0, 0);

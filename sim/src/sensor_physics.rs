@@ -10,12 +10,8 @@ use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::plate_capacitance_pf;
 
 use crate::motion::SmoothSignal;
+pub use crate::scenario::spec::PAPER_RESISTANCE_BIAS;
 use crate::scenario::spec::SensorSpec;
-
-/// The electrode-resistance loss of a cell at the far end of both its strips, at rest: the
-/// paper's longest strip has about 50 kΩ against the timer's R1 + 2·R2 = 564 kΩ, and the
-/// charge and the discharge both pass it: 2 · 50 / 564.
-pub const PAPER_RESISTANCE_BIAS: f64 = 2.0 * 50.0 / (470.0 + 2.0 * 47.0);
 
 /// Palmer's edge correction for a square parallel-plate capacitor of side `w` and gap `d`
 /// (same units): the factor by which fringe fields raise `ε A / d`.
@@ -80,7 +76,9 @@ impl Drift {
 impl SensorPhysics {
     /// The physics of `layout` with `spec`, spikes drawn from `seed` over `duration_s`.
     pub fn new(layout: &Layout, spec: &SensorSpec, duration_s: f64, seed: u64) -> SensorPhysics {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // The spread is the sheet's, not the take's: one layout is one fabricated sheet, so
+        // every take of it shares the draw.
+        let mut rng = ChaCha8Rng::seed_from_u64(sheet_seed(&layout.name));
         rng.set_stream(5);
         let aspect: Vec<f64> = layout.cells.iter().map(|c| c.area_mm2.max(0.0).sqrt() / spec.dielectric_mm).collect();
         let rest_pf = layout
@@ -149,6 +147,11 @@ impl SensorPhysics {
         }
         c
     }
+}
+
+/// A seed from a sheet's name (FNV-1a), the same on every run and machine.
+fn sheet_seed(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// Each cell's distance along its two strips from their pads, as a fraction of the largest:

@@ -118,7 +118,7 @@ fn natnet_packets_decode_back_to_the_frames_sent() {
             frames += 1;
         }
     }
-    assert_eq!(frames, 480);
+    assert_eq!(frames, 200, "2 s at the shipped 100 Hz");
 }
 
 #[test]
@@ -164,7 +164,7 @@ fn faults_happen_when_and_as_planned() {
     assert!(accepted > 5_000);
     assert!(decoder.stats().rejected > 0, "byte faults must show up as rejected chunks");
     assert!(lost > 0 && dup > 0 && late > 0, "lost {lost} dup {dup} late {late}");
-    assert_eq!(frame_numbers.len(), 1200 - lost + dup);
+    assert_eq!(frame_numbers.len(), 500 - lost + dup, "5 s at 100 Hz");
     let out_of_order = frame_numbers.windows(2).filter(|w| w[1] < w[0]).count();
     // Each late packet arrives after its successor, unless that successor was lost.
     assert!(out_of_order <= late && out_of_order + 3 >= late, "{out_of_order} out of order, {late} late");

@@ -2,8 +2,8 @@
 //! back, then receives frames on its data socket (the server learns the socket from a
 //! keep-alive, re-sent every second) and feeds them to the mocap stage.
 //!
-//! The data socket asks for a 4 MiB receive buffer (about a second of frames at 10 times
-//! the paper's 240 Hz): with the kernel's default of 208 KiB, a stage that waits for a
+//! The data socket asks for a 4 MiB receive buffer (about a second of frames at 2400 Hz,
+//! ten times OptiTrack's fastest usual rate): with the kernel's default of 208 KiB, a stage that waits for a
 //! moment (a segment being compacted) let the kernel drop datagrams unseen. Linux grants at
 //! most `net.core.rmem_max`; the size granted is reported by [`bind_data_socket`].
 

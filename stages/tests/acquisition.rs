@@ -132,7 +132,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
     let synced = StreamReader::<SyncedFrame>::open(&dir).unwrap().read_all().unwrap();
     let clocks = StreamReader::<ClockEstimate>::open(&dir).unwrap().read_all().unwrap();
     let frames = StreamReader::<MocapFrame>::open(&dir).unwrap().read_all().unwrap();
-    assert_eq!(frames.len(), (seconds * 240.0) as usize, "every NatNet frame arrived over loopback");
+    assert_eq!(frames.len(), (seconds * l.spec.mocap.rate_hz) as usize, "every NatNet frame arrived over loopback");
     // Clock offsets against the truth: the device clock at a host instant T is the sim's
     // clock at T − t0.
     for source in ["board", "mocap"] {
@@ -147,14 +147,16 @@ async fn pty_and_udp_capture_matches_the_truth() {
         synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial).collect();
     assert!(good.len() > 40, "{} of {} rounds synchronized", good.len(), synced.len());
     let (mut sum, mut n) = (0.0, 0usize);
+    // The true marker centres, on their bases above the sheet.
+    let centres = stretchcap_sim::MocapEmulator::new(&truth.spec.mocap, &truth.mesh, &truth.marker_vertices, 0, 0);
     for f in &good {
         let pose = truth.pose(f.host_time_ns.0.saturating_sub(t0) as f64 * 1e-9);
+        let at = centres.markers_local(&pose);
         for m in &f.markers {
-            let best = truth
-                .marker_vertices
+            let best = at
                 .iter()
-                .map(|&v| {
-                    let q = pose.limb_to_room.apply(pose.vertices[v as usize]);
+                .map(|&(c, _)| {
+                    let q = pose.limb_to_room.apply(c);
                     ((q[0] - f64::from(m.x_mm)).powi(2)
                         + (q[1] - f64::from(m.y_mm)).powi(2)
                         + (q[2] - f64::from(m.z_mm)).powi(2))

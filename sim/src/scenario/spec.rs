@@ -231,6 +231,11 @@ impl Default for PlacementSpec {
     }
 }
 
+/// The electrode-resistance loss of a cell at the far end of both its strips, at rest: the
+/// paper's longest strip has about 50 kΩ against the timer's R1 + 2·R2 = 564 kΩ, and the
+/// charge and the discharge both pass it: 2 · 50 / 564.
+pub const PAPER_RESISTANCE_BIAS: f64 = 2.0 * 50.0 / (470.0 + 2.0 * 47.0);
+
 /// The sensor's physics: eq. 7 and the ways a real sensor departs from it. Sources are in
 /// `docs/simulator.md`; each departure has a value that turns it off (0 or `false`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -285,7 +290,7 @@ impl Default for SensorSpec {
             dielectric_mm: 0.2,
             c0_spread: 0.05,
             fringing: true,
-            resistance_bias: crate::sensor_physics::PAPER_RESISTANCE_BIAS,
+            resistance_bias: PAPER_RESISTANCE_BIAS,
             drift: 0.01,
             drift_interval_s: 60.0,
             spikes_per_min: 1.0,
@@ -303,7 +308,8 @@ pub const MARKER_HEIGHT_MM: f64 = 9.5 / 2.0 + 1.5;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MocapSpec {
-    /// Frame rate, Hz (OptiTrack: 120 or 240).
+    /// Frame rate, Hz. The default is the paper's: 17000 frames in 3 minutes is 94 frames/s,
+    /// which OptiTrack cameras run as 100 Hz.
     pub rate_hz: f64,
     /// Position noise per axis (σ), mm.
     pub noise_mm: f64,
@@ -337,7 +343,7 @@ pub struct MocapSpec {
 impl Default for MocapSpec {
     fn default() -> Self {
         MocapSpec {
-            rate_hz: 240.0,
+            rate_hz: 100.0,
             noise_mm: 0.2,
             marker_height_mm: MARKER_HEIGHT_MM,
             min_cameras: 2,
