@@ -244,3 +244,36 @@ fn a_prestretched_sheet_reads_its_prestretch_at_the_seat() {
         assert!((r - 1.03_f64.powi(2)).abs() < 0.01, "cell {c}: {r}");
     }
 }
+
+/// Each shipped scenario file says which departures of the capture world are on, with the
+/// values the defaults give (so a file and the docs cannot drift apart unnoticed).
+#[test]
+fn the_shipped_scenarios_state_the_capture_worlds_departures() {
+    use stretchcap_sim::scenario::spec::{MocapSpec, PlacementSpec, SensorSpec};
+    for name in common::NAMES {
+        let text = std::fs::read_to_string(common::scenarios_dir().join(format!("{name}.toml"))).unwrap();
+        let mut keys = vec!["c0_spread", "fringing", "resistance_bias", "drift", "spikes_per_min", "rate_hz"];
+        keys.extend(["marker_height_mm", "dropouts_per_min", "dropout_s"]);
+        let (spec, _, _) = common::load(name);
+        if !matches!(name, "poke" | "strings") {
+            keys.extend(["slide_mm", "donning_rotate_deg", "donning_shift_mm", "donning_prestretch"]);
+            let p = &spec.placement;
+            assert_eq!((p.slide_mm, p.donning_prestretch), (3.0, 0.02), "{name}");
+            assert_eq!(
+                PlacementSpec { rotate_deg: p.rotate_deg, shift_mm: p.shift_mm, ..PlacementSpec::default() },
+                *p
+            );
+        }
+        for key in keys {
+            assert!(text.lines().any(|l| l.starts_with(&format!("{key} ="))), "{name}.toml does not say {key}");
+        }
+        assert_eq!(spec.sensor, SensorSpec::default(), "{name}: the file's [sensor] is the documented default");
+        let m = &spec.mocap;
+        let d = MocapSpec::default();
+        assert_eq!(
+            (m.rate_hz, m.marker_height_mm, m.dropouts_per_min, m.dropout_s),
+            (d.rate_hz, d.marker_height_mm, d.dropouts_per_min, d.dropout_s),
+            "{name}"
+        );
+    }
+}
