@@ -29,38 +29,66 @@ pub struct InterpolationArgs {
     pub common: Common,
 }
 
+/// A marker's rest position in 3D: the flat layout rolled onto its cylinder (or flat).
+fn rest_position(layout: &Layout, p: [f64; 2]) -> [f64; 3] {
+    use stretchcap_sensor::Topology;
+    let roll = |theta: f64, r: f64| [r * theta.cos(), r * theta.sin(), p[1]];
+    match layout.topology {
+        Topology::Cylinder { x_min, x_max } => {
+            let r = (x_max - x_min) / std::f64::consts::TAU;
+            roll((p[0] - x_min) / r, r)
+        }
+        Topology::Wrapped { x_mid, radius } => roll((p[0] - x_mid) / radius, radius),
+        Topology::Flat => [p[0], p[1], 0.0],
+    }
+}
+
+fn angle_deg(u: [f64; 3], v: [f64; 3]) -> f64 {
+    let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let norm = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    (dot / (norm(u) * norm(v)).max(1e-12)).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
 /// The marker pairs the angle is measured between, as the paper does: "a line connecting
 /// two markers on the arm and another line connecting two markers on the back of the hand".
-/// Each pair is two markers of the sheet's near (far) third that lie along one line of the
-/// limb: as far apart along it and as close around it as the layout has.
+/// The arm pair comes from the sheet's near half of markers and the hand pair from its far
+/// half (the sheet spans the joint, so these are its two ends), each at least 15 mm apart
+/// along the limb, chosen so that the two lines are as parallel as the layout allows at
+/// rest (the straight limb reads α ≈ 0), then as long.
 pub fn angle_markers(layout: &Layout) -> Option<([usize; 2], [usize; 2])> {
     let pts: Vec<(usize, [f64; 2])> =
         layout.markers.iter().enumerate().map(|(i, &c)| (i, layout.cells[c].centroid)).collect();
     if pts.len() < 4 {
         return None;
     }
-    let period = layout.topology.circumference();
-    let around = |a: f64, b: f64| {
-        let d = (a - b).abs();
-        period.map_or(d, |p| d.min(p - d))
-    };
     let mut by_y = pts.clone();
     by_y.sort_by(|a, b| a.1[1].total_cmp(&b.1[1]));
-    let third = (by_y.len() / 3).max(2);
-    let best = |group: &[(usize, [f64; 2])]| -> Option<[usize; 2]> {
-        let mut best: Option<(f64, [usize; 2])> = None;
+    let half = (by_y.len() / 2).max(2);
+    let pairs = |group: &[(usize, [f64; 2])]| -> Vec<([usize; 2], [f64; 3], f64)> {
+        let mut out = Vec::new();
         for (k, a) in group.iter().enumerate() {
             for b in &group[k + 1..] {
-                let score = (a.1[1] - b.1[1]).abs() - 4.0 * around(a.1[0], b.1[0]);
-                if best.is_none_or(|x| score > x.0) {
-                    let pair = if a.1[1] <= b.1[1] { [a.0, b.0] } else { [b.0, a.0] };
-                    best = Some((score, pair));
+                let (lo, hi) = if a.1[1] <= b.1[1] { (a, b) } else { (b, a) };
+                let along = hi.1[1] - lo.1[1];
+                if along >= 15.0 {
+                    let (p, q) = (rest_position(layout, lo.1), rest_position(layout, hi.1));
+                    out.push(([lo.0, hi.0], [q[0] - p[0], q[1] - p[1], q[2] - p[2]], along));
                 }
             }
         }
-        best.map(|b| b.1)
+        out
     };
-    Some((best(&by_y[..third])?, best(&by_y[by_y.len() - third..])?))
+    let (arms, hands) = (pairs(&by_y[..half]), pairs(&by_y[by_y.len() - half..]));
+    let mut best: Option<(f64, [usize; 2], [usize; 2])> = None;
+    for (a, u, la) in &arms {
+        for (h, v, lh) in &hands {
+            let score = angle_deg(*u, *v) - 0.02 * la.min(*lh);
+            if best.is_none_or(|b| score < b.0) {
+                best = Some((score, *a, *h));
+            }
+        }
+    }
+    best.map(|b| (b.1, b.2))
 }
 
 /// The angle between the two marker lines at each row, degrees, from the rows' marker
@@ -77,10 +105,7 @@ fn marker_angles(set: &TrainingSet, arm: [usize; 2], hand: [usize; 2]) -> Vec<f6
                 let (a, b) = (p(a), p(b));
                 [b[0] - a[0], b[1] - a[1], b[2] - a[2]]
             };
-            let (u, v) = (line(arm), line(hand));
-            let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-            let norm = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-            (dot / (norm(u) * norm(v)).max(1e-12)).clamp(-1.0, 1.0).acos().to_degrees()
+            angle_deg(line(arm), line(hand))
         })
         .collect()
 }
@@ -149,6 +174,14 @@ pub fn interpolation(a: &InterpolationArgs, observer: &dyn Observer) -> crate::R
     let n = alpha.len().max(1) as f64;
     let bias = alpha.iter().zip(&truth).map(|(a, t)| a - t).sum::<f64>() / n;
     let spread = (alpha.iter().zip(&truth).map(|(a, t)| (a - t - bias).powi(2)).sum::<f64>() / n).sqrt();
+    let mut sorted = alpha.clone();
+    sorted.sort_by(f64::total_cmp);
+    let (lo, hi) = (sorted.first().copied().unwrap_or(0.0), sorted.last().copied().unwrap_or(0.0));
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    observer.note(&format!(
+        "{}: α between markers {arm:?} and {hand:?}: {lo:.0}°..{hi:.0}°, median {median:.0}°; α − true = {bias:.1}° ± {spread:.1}°",
+        a.scenario
+    ));
     let limits: Vec<(Option<f64>, Option<f64>)> = if a.limits.is_empty() {
         paper::INTERPOLATION.iter().map(|r| (r.gamma, r.beta)).collect()
     } else {
@@ -175,11 +208,30 @@ pub fn interpolation(a: &InterpolationArgs, observer: &dyn Observer) -> crate::R
         };
         let (g, b) = (shown(gamma, "α_min"), shown(beta, "α_max"));
         observer.note(&format!("{}: γ {g}, β {b}: training the MLP on {} of {} rows", a.scenario, keep.len(), n));
+        let p = paper::INTERPOLATION.iter().find(|r| r.gamma == gamma && r.beta == beta);
+        let dash = |v: Option<String>| v.unwrap_or_else(|| "–".into());
+        if keep.len() < 2 {
+            // Nothing to train on: the row says so rather than ending the table.
+            observer.note("  too few rows to train on");
+            let _ = writeln!(
+                md_rows,
+                "| {g} | {b} | {} | {by_truth} | – | – | {} | {} | {} | – |",
+                keep.len(),
+                dash(p.map(|p| p.frames.to_string())),
+                dash(p.map(|p| format!("{:.2}", p.mean_mm))),
+                dash(p.map(|p| format!("{:.2}", p.max_mm))),
+            );
+            rows.push(serde_json::json!({
+                "gamma_deg": gamma, "beta_deg": beta, "training_rows": keep.len(), "fitted_rows": 0,
+                "training_rows_by_true_angle": by_truth, "mean_mm": null, "std_mm": null, "max_mm": null,
+                "paper_frames": p.map(|p| p.frames), "paper_mean_mm": p.map(|p| p.mean_mm),
+                "paper_max_mm": p.map(|p| p.max_mm), "fit_s": null,
+            }));
+            continue;
+        }
         let out = train_dir.join("models").join(format!("interpolation-{i}"));
         let (stats, train_rows, seconds) = fit_and_eval(c, &set, &train_dir, &test_dir, ModelKind::Mlp, &out)?;
         observer.note(&format!("  mean {:.2} mm, max {:.2} mm", stats.mean_mm, stats.max_mm));
-        let p = paper::INTERPOLATION.iter().find(|r| r.gamma == gamma && r.beta == beta);
-        let dash = |v: Option<String>| v.unwrap_or_else(|| "–".into());
         let _ = writeln!(
             md_rows,
             "| {g} | {b} | {} | {} | {:.2} | {:.2} | {} | {} | {} | {seconds:.0} |",
@@ -203,14 +255,17 @@ pub fn interpolation(a: &InterpolationArgs, observer: &dyn Observer) -> crate::R
         c,
         "Interpolation (the paper's Table 3, on simulated sessions)",
         &format!(
-            "The {} training session ({train_s:.0} s, seed {}) keeps only rounds whose angle α is below γ or above β; the test session ({test_s:.0} s, seed {}) is fixed. α is measured as the paper does, between the line through markers {} and {} on the arm and the line through markers {} and {} on the hand (from the labeled marker positions); the true bend angle (`hypot(flexion, deviation)`) is the check: α − true = {bias:.1}° ± {spread:.1}° over the training rounds, and the column \"by true angle\" counts the rows the true angle would keep.",
+            "The {} training session ({train_s:.0} s, seed {}) keeps only rounds whose angle α is below γ or above β; the test session ({test_s:.0} s, seed {}) is fixed. α is measured as the paper does, between the line through markers {} and {} on the arm and the line through markers {} and {} on the hand (from the labeled marker positions); the true bend angle (`hypot(flexion, deviation)`) is the check: α − true = {bias:.1}° ± {spread:.1}° over the training rounds, and the column \"by true angle\" counts the rows the true angle would keep. Over the training rounds α spans {:.0}°..{:.0}° (median {:.0}°).",
             a.scenario,
             c.seed,
             c.seed + 1000,
             arm[0],
             arm[1],
             hand[0],
-            hand[1]
+            hand[1],
+            lo,
+            hi,
+            median
         ),
     );
     let _ = writeln!(
@@ -220,4 +275,28 @@ pub fn interpolation(a: &InterpolationArgs, observer: &dyn Observer) -> crate::R
     let _ = writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     md.push_str(&md_rows);
     finish(c, "interpolation", &md, rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn prototype() -> Layout {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sensors/prototype-92.toml");
+        Layout::from_toml(&std::fs::read_to_string(path).unwrap(), path).unwrap()
+    }
+
+    #[test]
+    fn the_angle_markers_lie_on_parallel_lines_at_rest() {
+        let layout = prototype();
+        let (arm, hand) = angle_markers(&layout).expect("four markers");
+        let line = |[a, b]: [usize; 2]| {
+            let p = rest_position(&layout, layout.cells[layout.markers[a]].centroid);
+            let q = rest_position(&layout, layout.cells[layout.markers[b]].centroid);
+            [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
+        };
+        let rest = angle_deg(line(arm), line(hand));
+        eprintln!("arm {arm:?}, hand {hand:?}: {rest:.1}° at rest");
+        assert!(rest < 10.0, "{rest}° between the lines of a straight limb");
+    }
 }
