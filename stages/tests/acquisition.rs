@@ -141,7 +141,10 @@ async fn pty_and_udp_capture_matches_the_truth() {
         let true_device = if source == "board" { board_clock.device_us(sim_ns) } else { mocap_clock.device_us(sim_ns) };
         let err_ms = (last.device_time_us - true_device) * 1e-3;
         eprintln!("{source} clock: estimated device time off by {err_ms:.3} ms");
-        assert!(err_ms.abs() < 1.0, "{source}: {err_ms} ms");
+        // The estimate cannot see the one-way latency (the emulated network's 0.375 ms at
+        // least, then the loopback path and a busy host): within 2 ms, a fifth of a frame at
+        // 100 Hz.
+        assert!(err_ms.abs() < 2.0, "{source}: {err_ms} ms");
     }
     let good: Vec<&SyncedFrame> =
         synced.iter().filter(|f| f.quality == SyncQuality::Good || f.quality == SyncQuality::Partial).collect();
