@@ -39,8 +39,9 @@ pub struct SensorPhysics {
     rest_pf: Vec<f64>,
     far: Vec<f64>,
     bias: f64,
-    /// Each cell's side (√area) over the dielectric's thickness, when fringing is on.
-    aspect: Option<Vec<f64>>,
+    /// Each cell's side (√area) over the dielectric's thickness and its Palmer factor at
+    /// rest, when fringing is on.
+    fringe: Option<Vec<(f64, f64)>>,
     drift: Drift,
     spikes: Vec<Spike>,
 }
@@ -96,7 +97,7 @@ impl SensorPhysics {
             rest_pf,
             far: far_from_pads(layout),
             bias: spec.resistance_bias,
-            aspect: spec.fringing.then_some(aspect),
+            fringe: spec.fringing.then(|| aspect.iter().map(|&a| (a, palmer_factor(a, 1.0))).collect()),
             drift: Drift::new(layout.cells.len(), spec, duration_s, seed),
             spikes: spikes(layout, spec, duration_s, seed),
         }
@@ -132,10 +133,10 @@ impl SensorPhysics {
                 // Under stretch a cell's area grows by s = √r (eq. 7 for uniform stretch),
                 // its side by √s and its gap shrinks by 1/s.
                 let s = r.max(0.0).sqrt();
-                let fringe = self
-                    .aspect
-                    .as_ref()
-                    .map_or(1.0, |a| palmer_factor(a[k] * s.sqrt(), 1.0 / s.max(1e-6)) / palmer_factor(a[k], 1.0));
+                let fringe = self.fringe.as_ref().map_or(1.0, |f| {
+                    let (aspect, at_rest) = f[k];
+                    palmer_factor(aspect * s.sqrt(), 1.0 / s.max(1e-6)) / at_rest
+                });
                 let resistance = (1.0 - self.bias * far * s).max(0.0);
                 c0 * r * fringe * resistance * (1.0 + self.drift.at(k, t_s))
             })

@@ -6,12 +6,10 @@
 
 mod common;
 
-use stretchcap_protocol::board::{BoardDecoder, Decoded, FrameKind};
-use stretchcap_sensor::CellSolver;
-use stretchcap_sensor::physics::{plate_capacitance_pf, subtract_parasitic};
+use stretchcap_sensor::physics::plate_capacitance_pf;
 use stretchcap_sim::scenario::spec::SensorSpec;
 use stretchcap_sim::sensor_physics::{PAPER_RESISTANCE_BIAS, palmer_factor};
-use stretchcap_sim::{SensorPhysics, World, WorldEvent, WorldParams};
+use stretchcap_sim::{SensorPhysics, World, WorldParams};
 
 /// Under uniform stretch by area ratio λ with the volume conserved (thickness d0/λ), each
 /// cell is a plate capacitor of area λ·A0: eq. 7 must give exactly that.
@@ -163,40 +161,12 @@ fn drift_starts_at_zero_stays_bounded_and_moves() {
 #[test]
 fn the_strings_take_shows_the_papers_model_error() {
     let (s, layout) = common::scenario("strings", 2, 60.0);
-    let params = WorldParams::default();
-    let ne555 = params.board.ne555;
-    let world = World::new(s, &layout, params, 2);
+    let world = World::new(s, &layout, WorldParams::default(), 2);
     let rest_pf = world.physics().rest_pf().to_vec();
-    let readout = stretchcap_sensor::Readout::for_layout(&layout);
-    let solver = CellSolver::new(&readout).unwrap();
-    let steps = readout.steps();
-    let mut decoder = BoardDecoder::default();
-    let mut rows = vec![f64::NAN; readout.rows.len()];
-    let (mut measured, mut model) = (vec![], vec![]);
-    for e in world {
-        match e {
-            WorldEvent::Serial { bytes, .. } => {
-                for d in decoder.push(&bytes) {
-                    let Decoded::Frame(f) = d else { panic!("a clean line rejected a frame: {d:?}") };
-                    match f.kind {
-                        FrameKind::Reading => {
-                            for (ch, &row) in steps[f.step as usize].iter().enumerate() {
-                                rows[row] = ne555.capacitance_pf(f.frequency_hz(ch).unwrap());
-                            }
-                        }
-                        FrameKind::Parasitic => {
-                            let parasitic = ne555.capacitance_pf(f.frequency_hz(0).unwrap());
-                            let m: Vec<f64> = rows.iter().map(|&m| subtract_parasitic(m, parasitic)).collect();
-                            measured.push(solver.solve(&m).unwrap());
-                        }
-                        FrameKind::Boot => {}
-                    }
-                }
-            }
-            WorldEvent::Round(r) => model.push(r.model_pf.iter().zip(&rest_pf).map(|(m, c0)| m / c0).collect()),
-            _ => {}
-        }
-    }
+    let (solved, truths) = common::solved_rounds(world, &layout);
+    let measured: Vec<Vec<f64>> = solved.into_iter().map(|(_, cells)| cells).collect();
+    let model: Vec<Vec<f64>> =
+        truths.iter().map(|r| r.model_pf.iter().zip(&rest_pf).map(|(m, c0)| m / c0).collect()).collect();
     assert_eq!(measured.len(), model.len());
     let e = stretchcap_sim::checks::capacitance_ratio_error(&measured, &model, 0).unwrap();
     eprintln!(

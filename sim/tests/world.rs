@@ -10,8 +10,6 @@ use std::hash::{Hash, Hasher};
 
 use stretchcap_protocol::board::{BoardDecoder, Decoded, FrameKind};
 use stretchcap_protocol::natnet::{Packet, decode_packet};
-use stretchcap_sensor::CellSolver;
-use stretchcap_sensor::physics::subtract_parasitic;
 use stretchcap_sim::{ByteFaults, FaultKind, FaultPlan, WorldEvent, WorldParams};
 
 /// A digest of everything a world emits: bytes, truths, faults.
@@ -54,39 +52,8 @@ fn board_frames_decode_to_rounds_whose_cells_match_the_truth() {
     let (s, layout) = common::scenario("elbow", 5, 6.0);
     let params = WorldParams::default();
     let noise = params.board.noise_pf;
-    let ne555 = params.board.ne555;
     let world = stretchcap_sim::World::new(s, &layout, params, 5);
-    let readout = stretchcap_sensor::Readout::for_layout(&layout);
-    let solver = CellSolver::new(&readout).unwrap();
-    let steps = readout.steps();
-    let mut decoder = BoardDecoder::default();
-    let mut rows = vec![f64::NAN; readout.rows.len()];
-    let mut solved: Vec<(u32, Vec<f64>)> = vec![];
-    let mut truths = vec![];
-    for e in world {
-        match e {
-            WorldEvent::Serial { bytes, .. } => {
-                for d in decoder.push(&bytes) {
-                    let Decoded::Frame(f) = d else { panic!("a clean line rejected a frame: {d:?}") };
-                    match f.kind {
-                        FrameKind::Reading => {
-                            for (ch, &row) in steps[f.step as usize].iter().enumerate() {
-                                rows[row] = ne555.capacitance_pf(f.frequency_hz(ch).unwrap());
-                            }
-                        }
-                        FrameKind::Parasitic => {
-                            let parasitic = ne555.capacitance_pf(f.frequency_hz(0).unwrap());
-                            let measured: Vec<f64> = rows.iter().map(|&m| subtract_parasitic(m, parasitic)).collect();
-                            solved.push((f.round, solver.solve(&measured).unwrap()));
-                        }
-                        FrameKind::Boot => {}
-                    }
-                }
-            }
-            WorldEvent::Round(r) => truths.push(r),
-            _ => {}
-        }
-    }
+    let (solved, truths) = common::solved_rounds(world, &layout);
     assert!(solved.len() >= 40, "{} rounds in 6 s", solved.len());
     assert_eq!(solved.len(), truths.len());
     let mut worst: f64 = 0.0;

@@ -4,10 +4,13 @@
 
 use std::path::{Path, PathBuf};
 
+use stretchcap_protocol::board::{BoardDecoder, Decoded, FrameKind};
+use stretchcap_sensor::CellSolver;
 use stretchcap_sensor::mesh::{MeshParams, build_mesh};
+use stretchcap_sensor::physics::subtract_parasitic;
 use stretchcap_sensor::{Layout, SensorMesh};
 use stretchcap_sim::scenario::spec::ScenarioSpec;
-use stretchcap_sim::{Scenario, World, WorldParams};
+use stretchcap_sim::{RoundTruth, Scenario, World, WorldEvent, WorldParams};
 
 /// The repository's `config/scenarios`.
 pub fn scenarios_dir() -> PathBuf {
@@ -38,4 +41,45 @@ pub fn scenario(name: &str, seed: u64, duration_s: f64) -> (Scenario, Layout) {
 pub fn world(name: &str, seed: u64, duration_s: f64, params: WorldParams) -> World {
     let (s, layout) = scenario(name, seed, duration_s);
     World::new(s, &layout, params, seed)
+}
+
+/// Each solved round's counter and cells (pF), and the world's round truths.
+pub type Solved = (Vec<(u32, Vec<f64>)>, Vec<Box<RoundTruth>>);
+
+/// Runs `world` as the host would read its board: decodes every frame, subtracts the
+/// parasitic reading and solves each round by least squares. Returns each round's counter and
+/// cells (pF), and the world's round truths, in order.
+pub fn solved_rounds(world: World, layout: &Layout) -> Solved {
+    let ne555 = world.params().board.ne555;
+    let readout = stretchcap_sensor::Readout::for_layout(layout);
+    let solver = CellSolver::new(&readout).unwrap();
+    let steps = readout.steps();
+    let mut decoder = BoardDecoder::default();
+    let mut rows = vec![f64::NAN; readout.rows.len()];
+    let (mut solved, mut truths) = (vec![], vec![]);
+    for e in world {
+        match e {
+            WorldEvent::Serial { bytes, .. } => {
+                for d in decoder.push(&bytes) {
+                    let Decoded::Frame(f) = d else { panic!("a clean line rejected a frame: {d:?}") };
+                    match f.kind {
+                        FrameKind::Reading => {
+                            for (ch, &row) in steps[f.step as usize].iter().enumerate() {
+                                rows[row] = ne555.capacitance_pf(f.frequency_hz(ch).unwrap());
+                            }
+                        }
+                        FrameKind::Parasitic => {
+                            let parasitic = ne555.capacitance_pf(f.frequency_hz(0).unwrap());
+                            let measured: Vec<f64> = rows.iter().map(|&m| subtract_parasitic(m, parasitic)).collect();
+                            solved.push((f.round, solver.solve(&measured).unwrap()));
+                        }
+                        FrameKind::Boot => {}
+                    }
+                }
+            }
+            WorldEvent::Round(r) => truths.push(r),
+            _ => {}
+        }
+    }
+    (solved, truths)
 }
