@@ -100,8 +100,12 @@ impl EventSink {
         let Some(target) = self.inner.target.get() else { return };
         let n = events.len() as u64;
         if target.tell(Rows(events)).try_send().is_err() {
-            let lost = self.inner.lost.fetch_add(n, Ordering::Relaxed) + n;
-            tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
+            let before = self.inner.lost.fetch_add(n, Ordering::Relaxed);
+            let lost = before + n;
+            // Logged when the count passes a power of two: a storm is not a log storm.
+            if before == 0 || before.ilog2() != lost.ilog2() {
+                tracing::warn!(lost, "pipeline events lost: the events recorder is full or not running");
+            }
         }
     }
 

@@ -50,7 +50,14 @@ pub struct Recorder<R: StreamRecord> {
     stage: StageContext,
     writer: Option<StreamWriter<R>>,
     ticker: Option<JoinHandle<()>>,
+    /// `STAGE.durable_rows`, `STAGE.pending_rows` and `STAGE.lost_rows`, made once.
+    meter_names: (String, String, String),
+    /// Rows lost and not yet in a `drop` event, and when the last one was sent.
+    unreported_lost: (u64, Option<stretchcap_schemas::HostTimeNs>),
 }
+
+/// At most one `drop` event a second for rows lost to a failing disk, ns.
+const LOST_REPORT_NS: u64 = 1_000_000_000;
 
 /// The ticker's message: check whether the flush interval has passed.
 #[derive(Debug, Clone, Copy)]
@@ -75,6 +82,42 @@ impl<R: StreamRecord> Recorder<R> {
     fn report_error(&self, e: &SessionError) {
         tracing::error!(stage = self.stage.name(), error = %e, "recorder write failed");
         self.stage.emit(EventKind::Error, 1, e.to_string());
+        let why = e.to_string();
+        self.stage.registry().update(self.stage.name(), |s| s.write_error = Some(why));
+    }
+
+    /// Publishes the writer's counts: `STAGE.durable_rows` and `STAGE.pending_rows` (gauges:
+    /// what a crash now would keep, and what it would lose), rows lost to a failing disk
+    /// (the counter `STAGE.lost_rows`, and `drop` events), and the write error cleared once
+    /// a flush goes through.
+    fn publish(&mut self, lost_before: u64) {
+        let Some(w) = self.writer.as_ref() else { return };
+        let stats = w.stats();
+        let (pending, failing) = (w.pending_rows(), w.failing());
+        let name = self.stage.name();
+        self.stage.meters().set(&self.meter_names.0, stats.durable_rows as f64);
+        self.stage.meters().set(&self.meter_names.1, pending as f64);
+        if stats.lost_rows > lost_before {
+            // Counted at once; reported as one event per second at most (a full buffer
+            // loses rows on every message, and the events stream is written by a recorder
+            // on the same failing disk).
+            let lost = stats.lost_rows - lost_before;
+            self.stage.meters().add(&self.meter_names.2, lost);
+            let now = self.stage.events().clock().now();
+            self.unreported_lost.0 += lost;
+            if self.unreported_lost.1.is_none_or(|t| now.saturating_since(t) >= LOST_REPORT_NS) {
+                let n = self.unreported_lost.0;
+                self.stage.emit(EventKind::Drop, n, "rows lost: the buffer for a failing disk is full");
+                self.unreported_lost = (0, Some(now));
+            }
+        }
+        if !failing {
+            self.stage.registry().update(name, |s| s.write_error = None);
+        }
+    }
+
+    fn lost_rows(&self) -> u64 {
+        self.writer.as_ref().map_or(0, |w| w.stats().lost_rows)
     }
 }
 
@@ -117,7 +160,16 @@ impl<R: StreamRecord> Actor for Recorder<R> {
                 }
             }
         });
-        Ok(Recorder { stage: args.stage.clone(), args, writer: Some(writer), ticker: Some(ticker) })
+        let name = args.stage.name();
+        let meter_names = (format!("{name}.durable_rows"), format!("{name}.pending_rows"), format!("{name}.lost_rows"));
+        Ok(Recorder {
+            stage: args.stage.clone(),
+            args,
+            writer: Some(writer),
+            ticker: Some(ticker),
+            meter_names,
+            unreported_lost: (0, None),
+        })
     }
 
     async fn on_panic(
@@ -143,6 +195,10 @@ impl<R: StreamRecord> Actor for Recorder<R> {
         if let Err(e) = self.close_writer() {
             self.report_error(&e);
         }
+        if self.unreported_lost.0 > 0 {
+            let n = self.unreported_lost.0;
+            self.stage.emit(EventKind::Drop, n, "rows lost: the buffer for a failing disk is full");
+        }
         self.stage.note_stop(&reason);
         Ok(())
     }
@@ -154,16 +210,27 @@ impl<R: StreamRecord> Message<Rows<R>> for Recorder<R> {
     async fn handle(&mut self, Rows(rows): Rows<R>, _ctx: &mut Context<Self, Self::Reply>) {
         let now = self.stage.events().clock().now();
         let n = rows.len();
-        let result = match self.writer() {
-            Ok(w) => rows.into_iter().try_for_each(|row| w.append(row, now).map(|_| ())),
+        let lost_before = self.lost_rows();
+        let mut first_error = None;
+        match self.writer() {
+            // Every row is offered even after a failed flush: the writer keeps it (or counts
+            // it lost) and retries on its own backoff.
+            Ok(w) => {
+                for row in rows {
+                    if let Err(e) = w.append(row, now) {
+                        first_error.get_or_insert(e);
+                    }
+                }
+            }
             Err(_) => {
                 self.stage.emit(EventKind::Drop, n as u64, "rows after the stream was closed");
                 return;
             }
-        };
-        if let Err(e) = result {
+        }
+        if let Some(e) = first_error {
             self.report_error(&e);
         }
+        self.publish(lost_before);
     }
 }
 
@@ -172,9 +239,13 @@ impl<R: StreamRecord> Message<Tick> for Recorder<R> {
 
     async fn handle(&mut self, _: Tick, _ctx: &mut Context<Self, Self::Reply>) {
         let now = self.stage.events().clock().now();
-        if let Some(Err(e)) = self.writer.as_mut().map(|w| w.tick(now)) {
-            self.report_error(&e);
+        let lost_before = self.lost_rows();
+        match self.writer.as_mut().map(|w| w.tick(now)) {
+            Some(Err(e)) => self.report_error(&e),
+            Some(Ok(Some(_))) => {}
+            _ => return,
         }
+        self.publish(lost_before);
     }
 }
 
@@ -183,9 +254,11 @@ impl<R: StreamRecord> Message<Drain> for Recorder<R> {
 
     /// Flushes everything received so far.
     async fn handle(&mut self, _: Drain, _ctx: &mut Context<Self, Self::Reply>) {
+        let lost_before = self.lost_rows();
         if let Some(Err(e)) = self.writer.as_mut().map(|w| w.flush()) {
             self.report_error(&e);
         }
+        self.publish(lost_before);
     }
 }
 

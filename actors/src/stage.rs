@@ -36,6 +36,9 @@ pub struct StageStatus {
     pub epoch: u32,
     /// Why it last stopped, if it did.
     pub last_stop: Option<String>,
+    /// A recorder whose writes fail now: the error (cleared when a write goes through).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub write_error: Option<String>,
 }
 
 /// The status of every stage of a session, shared by the stages and the supervisor.
@@ -57,6 +60,7 @@ impl StageRegistry {
             state: StageState::Running,
             epoch: 0,
             last_stop: None,
+            write_error: None,
         });
         f(status);
     }

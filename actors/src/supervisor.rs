@@ -287,7 +287,12 @@ impl Spawner {
 
 /// The session store's flush policy for a config's `[flush]` section.
 pub fn flush_policy(c: FlushConfig) -> FlushPolicy {
-    FlushPolicy { rows: c.rows, interval_ms: c.interval_ms, segment_rows: c.segment_rows }
+    FlushPolicy {
+        rows: c.rows,
+        interval_ms: c.interval_ms,
+        segment_rows: c.segment_rows,
+        max_pending_rows: c.max_pending_rows,
+    }
 }
 
 #[cfg(test)]

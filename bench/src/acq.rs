@@ -24,7 +24,7 @@ pub fn run(scenario: &str, seconds: f64, out: &mut dyn std::io::Write) -> stretc
         &dir.path().join("sim"),
         serde_json::json!({}),
         Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 1_000_000 },
+        FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 1_000_000, ..FlushPolicy::default() },
     )?;
     let summary = record_world(World::new(s, &l.layout, WorldParams::default(), 1), &source, "127.0.0.1:1511", |_| {})?;
     source.close(serde_json::json!({}))?;

@@ -40,7 +40,7 @@ pub fn run(
             &dir.path().join("s"),
             serde_json::json!({}),
             Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-            FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000 },
+            FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000, ..FlushPolicy::default() },
         )?;
         let w = world(name, seconds, seed)?;
         let t1 = Instant::now();

@@ -68,6 +68,9 @@ enum Command {
     /// Import data captured elsewhere (C3D, Motive CSV) as a session.
     #[command(subcommand)]
     Import(commands::import::ImportCommand),
+    /// Mocap systems: `mocap discover` lists the NatNet servers on the network.
+    #[command(subcommand)]
+    Mocap(commands::mocap::MocapCommand),
     /// Run the board or mocap emulator live, in real time.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -96,6 +99,7 @@ fn main() -> std::process::ExitCode {
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Template(cmd) => commands::template::run(cmd),
         Command::Simulate(args) => commands::simulate::run(args),
+        Command::Mocap(cmd) => commands::mocap::run(cmd),
         Command::Sim(cmd) => sim::run(cmd),
         Command::Replay(args) => commands::replay::run(args),
         Command::Serve(args) => commands::serve::run(args),

@@ -257,3 +257,249 @@ fn serve_marks_a_source_that_cannot_start_failed_and_retries_it() {
     assert!(!metrics.contains("stretchcap_source_failed{source=\"mocap\""), "{metrics}");
     assert!(metrics.contains("stretchcap_events_total{meter=\"source.mocap.failures\"}"), "{metrics}");
 }
+
+/// The rows `/metrics` reports durable, by stream (`recorder.STREAM.durable_rows`).
+fn durable_rows(metrics: &str) -> std::collections::BTreeMap<String, u64> {
+    metrics
+        .lines()
+        .filter_map(|l| {
+            let rest = l.strip_prefix("stretchcap_gauge{meter=\"recorder.")?;
+            let (stream, value) = rest.split_once(".durable_rows\"} ")?;
+            Some((stream.to_string(), value.trim().parse::<f64>().ok()? as u64))
+        })
+        .collect()
+}
+
+/// SIGKILL mid-session: the restarted service recovers the session it left open, lists it
+/// `recovered`, and every row `/metrics` reported durable before the kill is in it; the
+/// mocap stream ends at most about one flush interval (100 ms) before the kill.
+#[test]
+fn a_killed_serve_recovers_its_session_on_restart_with_every_durable_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = lab_config(dir.path(), free_port(), free_port());
+    let (mut service, url) = serve(&config, "127.0.0.1:0", None);
+    wait_until("both sources sending", Duration::from_secs(20), || {
+        let h: serde_json::Value = serde_json::from_str(&ctl(&url, &["status", "--json"])).unwrap();
+        h["status"] == "ok"
+    });
+    let id = ctl(&url, &["start", "--subject", "K"]).trim().to_string();
+    std::thread::sleep(Duration::from_secs(4));
+    let durable = durable_rows(&get(&format!("{url}/metrics")));
+    assert!(durable.get("mocap_frames").is_some_and(|&n| n > 200), "{durable:?}");
+    assert!(Command::new("kill").args(["-KILL", &service.0.id().to_string()]).status().unwrap().success());
+    let killed_wall_ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as i64;
+    service.0.wait().unwrap();
+    let out = dir.path().join("sessions").join(&id);
+    assert_eq!(Manifest::read(&out).unwrap().state, SessionState::Open, "the kill left the session open");
+
+    let (_service, url) = serve(&config, "127.0.0.1:0", None);
+    let list: serde_json::Value = serde_json::from_str(&ctl(&url, &["list", "--json"])).unwrap();
+    let session = list.as_array().unwrap().iter().find(|s| s["id"] == id.as_str()).unwrap().clone();
+    assert_eq!(session["state"], "recovered", "{session}");
+    assert!(session["stopped_because"].as_str().unwrap().contains("killed"), "{session}");
+    for (stream, n) in &durable {
+        let kept = session["rows"][stream].as_u64().unwrap_or(0);
+        eprintln!("{stream}: {n} rows reported durable before the kill, {kept} recovered");
+        assert!(kept >= *n, "{stream}: {n} rows were reported durable, {kept} recovered");
+    }
+    let manifest = Manifest::read(&out).unwrap();
+    assert_eq!(manifest.state, SessionState::Closed);
+    let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
+    let numbers: Vec<u64> = frames.iter().map(|f| f.frame.0).collect();
+    assert!(numbers.windows(2).all(|w| w[1] == w[0] + 1), "a recovered mocap frame is missing");
+    let last_wall_ns = manifest.anchors.wall_origin_ns + frames.last().unwrap().host_time_ns.0 as i64;
+    let lost_ms = (killed_wall_ns - last_wall_ns) as f64 * 1e-6;
+    eprintln!("the recovered mocap stream ends {lost_ms:.0} ms before the kill");
+    // One flush interval (100 ms), plus what was still on its way through the graph.
+    assert!(lost_ms < 400.0, "{lost_ms} ms of mocap frames lost");
+}
+
+/// A tmpfs mounted for one test, unmounted when dropped.
+struct SmallDisk(std::path::PathBuf);
+
+impl SmallDisk {
+    /// Mounts a tmpfs of `mb` MB at `at`; `None` (with the reason) where mounting is not
+    /// allowed here.
+    fn mount(at: &Path, mb: u32) -> Option<SmallDisk> {
+        std::fs::create_dir_all(at).unwrap();
+        let o = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={mb}m"), "tmpfs", at.to_str().unwrap()])
+            .output()
+            .ok()?;
+        if !o.status.success() {
+            eprintln!(
+                "SKIPPED: this machine does not let the test mount a tmpfs: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            return None;
+        }
+        Some(SmallDisk(at.to_path_buf()))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+    }
+}
+
+/// Writes 1 MB blocks into `path` until the disk refuses one.
+fn fill(path: &Path) -> u64 {
+    use std::io::Write;
+    let mut f = std::fs::File::create(path).unwrap();
+    let block = vec![7u8; 1 << 20];
+    let mut written = 0;
+    while f.write_all(&block).is_ok() {
+        written += block.len() as u64;
+    }
+    let _ = f.sync_all();
+    written
+}
+
+/// A real full disk: a tmpfs of the test's own is filled during a session. `/health` says
+/// degraded within 2 s, each writer keeps at most `max_pending_rows` in memory (the rest
+/// counted lost), the session is closed with the reason (its ballast makes the room), every
+/// row reported durable before the disk filled is in it, and once the disk has room again
+/// the service takes sessions again.
+#[test]
+fn a_disk_that_fills_during_a_session_closes_it_with_every_accepted_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(disk) = SmallDisk::mount(&dir.path().join("disk"), 64) else { return };
+    let config = lab_config(dir.path(), free_port(), free_port());
+    let mut text = std::fs::read_to_string(&config).unwrap().replace(
+        "output_dir = \"sessions\"",
+        &format!("output_dir = {:?}", disk.0.join("sessions").display().to_string()),
+    );
+    text.push_str("\n[flush]\nrows = 20\ninterval_ms = 100\nmax_pending_rows = 20\n\n[serve]\ndisk_reserve_mb = 0\ndisk_ballast_mb = 8\n");
+    std::fs::write(&config, text).unwrap();
+    let (_service, url) = serve(&config, "127.0.0.1:0", None);
+    let health = || serde_json::from_str::<serde_json::Value>(&get(&format!("{url}/health"))).unwrap();
+    wait_until("both sources sending", Duration::from_secs(20), || health()["status"] == "ok");
+    let id = ctl(&url, &["start"]).trim().to_string();
+    std::thread::sleep(Duration::from_secs(2));
+    let durable = durable_rows(&get(&format!("{url}/metrics")));
+    assert!(durable.get("mocap_frames").is_some_and(|&n| n > 100), "{durable:?}");
+
+    let filled_at = Instant::now();
+    let filler = disk.0.join("filler");
+    let written = fill(&filler);
+    eprintln!("filled the disk with {} MB", written >> 20);
+    let mut peak_pending = 0.0f64;
+    let mut degraded_after = None;
+    let stopped_because = loop {
+        assert!(filled_at.elapsed() < Duration::from_secs(20), "the session was not closed after the disk filled");
+        let metrics = get(&format!("{url}/metrics"));
+        for l in metrics.lines().filter(|l| l.contains(".pending_rows\"}")) {
+            peak_pending = peak_pending.max(l.rsplit(' ').next().unwrap().parse().unwrap());
+        }
+        let h = health();
+        if degraded_after.is_none() && h["status"] == "degraded" {
+            degraded_after = Some(filled_at.elapsed());
+            eprintln!("health: {}", h);
+        }
+        let list: serde_json::Value = serde_json::from_str(&ctl(&url, &["list", "--json"])).unwrap();
+        let s = list.as_array().unwrap().iter().find(|s| s["id"] == id.as_str()).unwrap().clone();
+        if s["state"] == "closed" {
+            break s["stopped_because"].as_str().unwrap().to_string();
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let degraded_after = degraded_after.expect("health never said degraded");
+    eprintln!("degraded {degraded_after:?} after the disk filled; closed because: {stopped_because}");
+    assert!(degraded_after <= Duration::from_secs(2), "degraded only after {degraded_after:?}");
+    assert!(
+        stopped_because.contains("writing session") && stopped_because.contains("No space left"),
+        "{stopped_because}"
+    );
+    assert!(peak_pending <= 20.0, "a writer held {peak_pending} rows (bound 20)");
+    let metrics = get(&format!("{url}/metrics"));
+    let lost: f64 = metrics
+        .lines()
+        .find_map(|l| l.strip_prefix("stretchcap_events_total{meter=\"recorder.mocap_frames.lost_rows\"} "))
+        .map_or(0.0, |v| v.trim().parse().unwrap());
+    eprintln!("mocap rows lost to the full buffer: {lost}");
+    assert!(lost > 0.0, "rows beyond the buffer were not counted lost");
+    // New sessions are refused while the disk takes no writes.
+    let o = Command::new(EXE).args(["ctl", "--server", &url, "start"]).env_remove("STRETCHCAP_TOKEN").output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("507"), "started on a full disk");
+
+    std::fs::remove_file(&filler).unwrap();
+    let out = disk.0.join("sessions").join(&id);
+    let manifest = Manifest::read(&out).unwrap();
+    assert_eq!(manifest.state, SessionState::Closed);
+    let summary = stretchcap_sessions::peek(&out).unwrap();
+    for (stream, n) in &durable {
+        let s = summary.streams.iter().find(|s| &s.name == stream).unwrap();
+        eprintln!("{stream}: {n} durable before the disk filled, {} in the closed session", s.rows);
+        assert!(s.rows >= *n && s.open_wals == 0, "{stream}: {n} durable before, {s:?} after");
+        // Retries went into the same write-ahead log: one log, one segment.
+        assert_eq!(s.segments, 1, "{stream}: {s:?}");
+    }
+    assert!(!out.join(stretchcap_sessions::BALLAST_FILE).exists());
+    wait_until("sessions taken again", Duration::from_secs(10), || health()["write_failure"].is_null());
+    let id2 = ctl(&url, &["start"]).trim().to_string();
+    assert_ne!(id2, id);
+}
+
+/// 200 slow clients (each sent half a request's headers and stopped) do not hold the API up:
+/// `/health` answers with p99 under 100 ms meanwhile, the connections show in `/metrics`,
+/// and each slow one is closed at `[serve] http_header_timeout_ms`.
+#[test]
+fn slow_clients_neither_block_health_nor_stay_connected() {
+    use std::io::{Read, Write};
+    let dir = tempfile::tempdir().unwrap();
+    let layout = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/prototype-92.toml");
+    let config = dir.path().join("lab.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[session]\nname = \"lab\"\noutput_dir = \"sessions\"\nlayout = {:?}\n\n[sources.board]\nkind = \"serial\"\nport = {:?}\nbaud = 921600\n\n[serve]\nhttp_header_timeout_ms = 3000\n",
+            layout.display().to_string(),
+            dir.path().join("no-board").display().to_string(),
+        ),
+    )
+    .unwrap();
+    let (_service, url) = serve(&config, "127.0.0.1:0", None);
+    let addr = url.trim_start_matches("http://").to_string();
+    let opened = Instant::now();
+    let mut slow: Vec<std::net::TcpStream> = (0..200)
+        .map(|_| {
+            let mut s = std::net::TcpStream::connect(&addr).unwrap();
+            s.write_all(b"GET /health HTTP/1.1\r\nHost: x\r\nX-Slow: ").unwrap();
+            s
+        })
+        .collect();
+    let agent: ureq::Agent = ureq::Agent::config_builder().http_status_as_error(false).build().into();
+    let mut times = Vec::new();
+    while opened.elapsed() < Duration::from_millis(2000) {
+        let t = Instant::now();
+        let body = agent.get(format!("{url}/health")).call().unwrap().body_mut().read_to_string().unwrap();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        assert!(body.contains("\"status\""), "{body}");
+    }
+    times.sort_by(f64::total_cmp);
+    let p99 = times[(times.len() * 99).div_ceil(100) - 1];
+    eprintln!(
+        "/health with 200 slow clients: {} requests, median {:.2} ms, p99 {p99:.2} ms",
+        times.len(),
+        times[times.len() / 2]
+    );
+    assert!(p99 < 100.0, "/health p99 {p99} ms with 200 slow clients");
+    let metrics = get(&format!("{url}/metrics"));
+    let open: f64 =
+        metrics.lines().find_map(|l| l.strip_prefix("stretchcap_http_connections ")).unwrap().trim().parse().unwrap();
+    assert!(open >= 200.0, "{open} connections open");
+    // Past the header timeout every slow client has been closed.
+    for s in &mut slow {
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut buf = [0u8; 512];
+        match s.read(&mut buf) {
+            Ok(n) => {
+                let answer = String::from_utf8_lossy(&buf[..n]);
+                assert!(n == 0 || answer.starts_with("HTTP/1.1 408"), "a slow client got {answer:?}");
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => {}
+            Err(e) => panic!("a slow client is still connected {:?} after it stopped: {e}", opened.elapsed()),
+        }
+    }
+}

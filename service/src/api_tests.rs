@@ -37,6 +37,7 @@ async fn service_with(out: &std::path::Path, change: impl FnOnce(&mut SessionCon
         layout: LabLayout { layout, toml },
         mocap: false,
         clock: SystemClock::shared(),
+        token: None,
     };
     Arc::new(Service::start(setup).await)
 }

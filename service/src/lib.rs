@@ -12,6 +12,7 @@ pub mod annotations;
 pub mod api;
 pub mod disk;
 pub mod emulators;
+pub mod recover;
 pub mod report;
 pub mod service;
 
@@ -79,6 +80,15 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
         .map_err(|source| ServiceError::Io { what: format!("creating {}", out.display()), source })?;
     config.session.output_dir = std::fs::canonicalize(&out)
         .map_err(|source| ServiceError::Io { what: format!("resolving {}", out.display()), source })?;
+    for r in recover::recover_interrupted(&config.session.output_dir) {
+        match r.outcome {
+            Ok(rows) => eprintln!(
+                "stretchcap serve: recovered session {} (left open by a service that was killed; {rows} rows from write-ahead logs)",
+                r.id
+            ),
+            Err(e) => eprintln!("stretchcap serve: session {} was left open and cannot be recovered: {e}", r.id),
+        }
+    }
     let config = Arc::new(config);
     let layout = lab_layout(&config, config_file)?;
     let sources = live_sources(&config, config_file)?;
@@ -89,7 +99,7 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
                 ServiceError::Config(format!("serve.listen {:?} is not an address", config.serve.listen))
             })?,
         };
-    let token = token(&config);
+    let token: Option<Arc<str>> = token(&config).map(Arc::from);
     if !listen.ip().is_loopback() && token.is_none() {
         return Err(ServiceError::Config(format!(
             "{}: listening on {listen}, beyond this machine, needs a bearer token: set [serve] token or the environment variable {}",
@@ -109,7 +119,14 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
         let clock = SystemClock::shared();
         let mocap = sources.natnet.is_some();
         let service = Arc::new(
-            Service::start(ServiceSetup { config: config.clone(), layout, mocap, clock: clock.clone() }).await,
+            Service::start(ServiceSetup {
+                config: config.clone(),
+                layout,
+                mocap,
+                clock: clock.clone(),
+                token: token.clone(),
+            })
+            .await,
         );
         let (stop_tx, stop_rx) = watch::channel(false);
         let mut tasks = Vec::new();
@@ -148,16 +165,18 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
             if token.is_some() { " (bearer token required)" } else { "" },
             config.session.output_dir.display()
         );
-        let state = ApiState { service: service.clone(), token: token.map(Arc::from), mocap };
+        let stats = service.http_stats().clone();
+        let state = ApiState { service: service.clone(), token, mocap };
         let mut api_stop = stop_rx.clone();
-        let api = tokio::spawn(async move {
-            axum::serve(listener, router(state))
-                .with_graceful_shutdown(async move {
-                    let _ = api_stop.changed().await;
-                })
-                .await
-                .map_err(|source| ServiceError::Io { what: "the control API".into(), source })
-        });
+        let api = tokio::spawn(stretchcap_http::serve(
+            listener,
+            router(state),
+            http_limits(&config.serve),
+            stats,
+            async move {
+                let _ = api_stop.changed().await;
+            },
+        ));
         let watch = tokio::spawn(watch_loop(service.clone(), system_free_space(), stop_rx.clone()));
         let why = wait_for_signal().await;
         eprintln!("stretchcap serve: {why}; closing the open session");
@@ -178,6 +197,16 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
         }
         Ok(())
     })
+}
+
+/// The HTTP limits `[serve]` sets.
+pub fn http_limits(serve: &stretchcap_settings::ServeConfig) -> stretchcap_http::Limits {
+    stretchcap_http::Limits {
+        header_timeout: Duration::from_millis(serve.http_header_timeout_ms),
+        request_timeout: Duration::from_millis(serve.http_request_timeout_ms),
+        max_connections: serve.http_max_connections,
+        ..stretchcap_http::Limits::default()
+    }
 }
 
 /// The first and the longest wait before a source that cannot start is tried again.
@@ -290,8 +319,11 @@ async fn watch_loop(service: Arc<Service>, free_space: FreeSpace, mut stop: watc
 }
 
 /// One look at the disk: records free space and the open session's size; below the reserve,
-/// closes the open session and refuses new ones until there is room again.
+/// closes the open session and refuses new ones until there is room again. A session whose
+/// writes fail (the disk filled between two looks) is closed with the reason, and new ones
+/// are refused until a probe write into the output folder goes through.
 pub async fn watch_disk(service: &Service, free_space: &FreeSpace) {
+    watch_writes(service).await;
     let reserve = service.config().serve.disk_reserve_mb.saturating_mul(1_000_000);
     service.meters().set("service.disk.reserve_bytes", reserve as f64);
     if let Some(live) = service.live() {
@@ -326,4 +358,35 @@ pub async fn watch_disk(service: &Service, free_space: &FreeSpace) {
             }
         }
     }
+}
+
+/// The write half of [`watch_disk`].
+async fn watch_writes(service: &Service) {
+    if let Some(live) = service.live() {
+        let failing = live.registry.snapshot().into_iter().find_map(|(stage, s)| s.write_error.map(|e| (stage, e)));
+        if let Some((stage, error)) = failing {
+            let reason = format!("writing session {} failed ({stage}): {error}", live.id);
+            tracing::error!("{reason}");
+            service.meters().add("service.write_failures", 1);
+            service.set_write_failure(Some(reason.clone()));
+            if let Err(e) = service.stop_session(None, &reason).await {
+                tracing::error!("closing the session after the write failure: {}", e.message);
+            }
+        }
+    } else if service.write_failure().is_some() && probe_write(service.output_dir()).is_ok() {
+        tracing::info!("the output disk takes writes again: accepting sessions");
+        service.set_write_failure(None);
+    }
+}
+
+/// Writes, fsyncs and removes 1 MB in `dir`: whether the disk takes a session's writes.
+fn probe_write(dir: &Path) -> std::io::Result<()> {
+    use std::io::Write;
+    let path = dir.join(".stretchcap-write-probe");
+    let result = std::fs::File::create(&path).and_then(|mut f| {
+        f.write_all(&vec![0u8; 1 << 20])?;
+        f.sync_all()
+    });
+    let _ = std::fs::remove_file(&path);
+    result
 }

@@ -30,6 +30,12 @@ pub struct Snapshot {
     pub data_age_s: BTreeMap<&'static str, Option<f64>>,
     /// Sources that cannot start, with the reason.
     pub source_failures: BTreeMap<String, String>,
+    /// Recorders of the open session whose writes fail now, with the error.
+    pub write_errors: BTreeMap<String, String>,
+    /// Why the last session's writes failed, until the disk takes writes again.
+    pub write_failure: Option<String>,
+    /// The control API's connections: open now, accepted in all, waits at the cap.
+    pub http: (u64, u64, u64),
 }
 
 /// Reads everything the endpoints report.
@@ -51,9 +57,15 @@ pub fn snapshot(service: &Service) -> Snapshot {
     let mut stages: BTreeMap<String, StageState> =
         service.registry().snapshot().into_iter().map(|(k, s)| (k, s.state)).collect();
     let mut queues = Vec::new();
+    let mut write_errors = BTreeMap::new();
     if let Some(l) = &live {
         add(l.meters.typed_snapshot(), &mut counters);
-        stages.extend(l.registry.snapshot().into_iter().map(|(k, s)| (k, s.state)));
+        for (k, s) in l.registry.snapshot() {
+            if let Some(e) = s.write_error {
+                write_errors.insert(k.clone(), e);
+            }
+            stages.insert(k, s.state);
+        }
         queues = l.depths.read();
     }
     let age = |key: &str| gauges.get(key).map(|&t| now.saturating_sub(t as u64) as f64 * 1e-9);
@@ -70,6 +82,9 @@ pub fn snapshot(service: &Service) -> Snapshot {
         queues,
         data_age_s,
         source_failures: service.source_failures(),
+        write_errors,
+        write_failure: service.write_failure(),
+        http: (service.http_stats().open(), service.http_stats().accepted(), service.http_stats().saturated()),
     }
 }
 
@@ -99,8 +114,32 @@ pub fn prometheus(s: &Snapshot, mocap: bool) -> String {
     family(
         "stretchcap_refusing_sessions",
         "gauge",
-        "1 while new sessions are refused (disk reserve).",
-        &one(if s.refusal.is_some() { 1.0 } else { 0.0 }),
+        "1 while new sessions are refused (disk reserve, or the disk refused a write).",
+        &one(if s.refusal.is_some() || s.write_failure.is_some() { 1.0 } else { 0.0 }),
+    );
+    family("stretchcap_http_connections", "gauge", "Control API connections open now.", &one(s.http.0 as f64));
+    family(
+        "stretchcap_http_connections_total",
+        "counter",
+        "Control API connections accepted since the service started.",
+        &one(s.http.1 as f64),
+    );
+    family(
+        "stretchcap_http_saturated_total",
+        "counter",
+        "Times a connection waited because the control API's connection cap was reached.",
+        &one(s.http.2 as f64),
+    );
+    let failing: Vec<(String, f64)> = s
+        .write_errors
+        .iter()
+        .map(|(stage, why)| (format!("{{stage=\"{}\",reason=\"{}\"}}", label(stage), label(why)), 1.0))
+        .collect();
+    family(
+        "stretchcap_write_failing",
+        "gauge",
+        "1 for each recorder of the open session whose writes fail now, with the error.",
+        &failing,
     );
     let failed: Vec<(String, f64)> = s
         .source_failures
@@ -188,14 +227,21 @@ pub fn health(s: &Snapshot, mocap: bool) -> serde_json::Value {
     let stale = |src: &str| s.data_age_s.get(src).copied().flatten().is_none_or(|a| a > STALE_AFTER_S);
     let stale_sources: Vec<&str> =
         ["board", "mocap"].into_iter().filter(|src| (*src == "board" || mocap) && stale(src)).collect();
-    let ok = failed.is_empty() && stale_sources.is_empty() && s.refusal.is_none() && s.source_failures.is_empty();
+    let ok = failed.is_empty()
+        && stale_sources.is_empty()
+        && s.refusal.is_none()
+        && s.source_failures.is_empty()
+        && s.write_errors.is_empty()
+        && s.write_failure.is_none();
     let failure = |src: &str| s.source_failures.get(src).cloned();
     let offset = |src: &str| s.gauges.get(&format!("clock.{src}.offset_ms")).copied();
     serde_json::json!({
         "status": if ok { "ok" } else { "degraded" },
         "uptime_s": s.uptime_s,
         "recording": s.recording,
-        "refusing_sessions": s.refusal,
+        "refusing_sessions": s.refusal.as_ref().or(s.write_failure.as_ref()),
+        "write_errors": s.write_errors,
+        "write_failure": s.write_failure,
         "stages": s.stages,
         "failed_stages": failed,
         "sources": {
@@ -243,6 +289,9 @@ mod tests {
             source_failures: [("board".to_string(), "opening the serial port /dev/x: not \"there\"".to_string())]
                 .into_iter()
                 .collect(),
+            write_errors: BTreeMap::new(),
+            write_failure: None,
+            http: (1, 2, 0),
         };
         let text = prometheus(&s, false);
         assert!(

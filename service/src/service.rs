@@ -66,9 +66,13 @@ pub struct StartRequest {
 pub struct SessionInfo {
     /// Its id (its directory's name).
     pub id: String,
-    /// `recording`, `closed` or `interrupted` (open on disk but not being recorded: it
-    /// opens with recovery).
+    /// `recording`, `closed`, `recovered` (closed by the service's recovery at start: the
+    /// service that recorded it was killed) or `interrupted` (open on disk but not being
+    /// recorded: it opens with recovery).
     pub state: String,
+    /// Why it was closed, once closed.
+    #[serde(default)]
+    pub stopped_because: Option<String>,
     /// Its directory.
     pub dir: PathBuf,
     /// Rows in its segments, by stream (rows still in write-ahead logs not counted).
@@ -87,6 +91,8 @@ pub struct ServiceSetup {
     pub mocap: bool,
     /// The one clock.
     pub clock: SharedClock,
+    /// The bearer token of the API, which the viewer asks for too.
+    pub token: Option<Arc<str>>,
 }
 
 /// Where the live sources send.
@@ -137,8 +143,11 @@ pub struct Service {
     live: Mutex<Option<LiveSession>>,
     refusal: Mutex<Option<String>>,
     source_failures: Mutex<BTreeMap<String, String>>,
+    write_failure: Mutex<Option<String>>,
     totals: Mutex<BTreeMap<String, f64>>,
     warm_clocks: WarmClocks,
+    token: Option<Arc<str>>,
+    http: stretchcap_http::HttpStats,
 }
 
 impl Service {
@@ -160,9 +169,17 @@ impl Service {
             live: Mutex::new(None),
             refusal: Mutex::new(None),
             source_failures: Mutex::new(BTreeMap::new()),
+            write_failure: Mutex::new(None),
             totals: Mutex::new(BTreeMap::new()),
             warm_clocks: WarmClocks::default(),
+            token: setup.token,
+            http: stretchcap_http::HttpStats::default(),
         }
+    }
+
+    /// The control API server's connection counts.
+    pub fn http_stats(&self) -> &stretchcap_http::HttpStats {
+        &self.http
     }
 
     /// Edges from the live sources into the source switch.
@@ -233,9 +250,20 @@ impl Service {
         };
     }
 
+    /// Why the last session's writes failed, while the output disk has not taken a write
+    /// since (new sessions are refused meanwhile).
+    pub fn write_failure(&self) -> Option<String> {
+        self.write_failure.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    /// Notes that writing failed for `reason` (`None`: the disk takes writes again).
+    pub fn set_write_failure(&self, reason: Option<String>) {
+        *self.write_failure.lock().unwrap_or_else(|p| p.into_inner()) = reason;
+    }
+
     /// Starts recording a new session.
     pub async fn start_session(&self, req: StartRequest) -> Result<SessionInfo, Refusal> {
-        if let Some(reason) = self.refusal() {
+        if let Some(reason) = self.refusal().or_else(|| self.write_failure()) {
             self.meters().add("service.sessions_refused", 1);
             return Err(Refusal::new(507, format!("new sessions are refused: {reason}")));
         }
@@ -270,7 +298,8 @@ impl Service {
             if let Some(addr) = &self.config.serve.view {
                 let addr = addr.parse().map_err(Refusal::internal)?;
                 let name = &self.layout.layout.name;
-                let v = attach_viewer(&spawner, addr, name, &loaded.mesh, None, &mut loaded.reconstruction)
+                let (mesh, r, token) = (&loaded.mesh, &mut loaded.reconstruction, self.token.clone());
+                let v = attach_viewer(&spawner, addr, name, mesh, None, r, token)
                     .await
                     .map_err(|e| Refusal::internal(format!("the viewer at {addr}: {e}")))?;
                 eprintln!("stretchcap serve: viewer at http://{}/", v.addr());
@@ -289,6 +318,16 @@ impl Service {
                 return Err(Refusal::internal(format!("creating {}: {e}", dir.display())));
             }
         };
+        let ballast = self.config.serve.disk_ballast_mb.saturating_mul(1_000_000);
+        if let Err(e) = session.reserve_ballast(ballast) {
+            stop_viewer(viewer);
+            let why = format!(
+                "the output disk cannot keep {} MB to close the session with ([serve] disk_ballast_mb): {e}",
+                ballast / 1_000_000
+            );
+            let _ = session.close(serde_json::json!({ "stopped_because": format!("start failed: {why}") }));
+            return Err(Refusal::new(507, why));
+        }
         let annotations = Annotations { subject: req.subject, placement_photo: req.placement_photo, notes: req.notes };
         if let Err(e) = write_annotations(&dir, &annotations) {
             stop_viewer(viewer);
@@ -339,6 +378,11 @@ impl Service {
             return Err(Refusal::new(if self.session_dir(id).is_some() { 409 } else { 404 }, msg));
         }
         let Some(running) = current.take() else { return Err(Refusal::new(409, "no session is being recorded")) };
+        // Its room first: the last flushes, the segments and the manifest must fit even on
+        // a disk that filled.
+        if let Err(e) = running.session.release_ballast() {
+            tracing::error!(session = %running.id, "releasing the disk ballast: {e}");
+        }
         self.switch.ask(Detach).await.map_err(Refusal::internal)?;
         // Read after the drain: the stages count what they flush as they stop.
         let meters = running.graph.spawner().events().meters().clone();
@@ -385,12 +429,14 @@ impl Service {
         let recording = self.live().is_some_and(|l| l.id == id);
         let state = match (recording, summary.state) {
             (true, _) => "recording",
+            (false, SessionState::Closed) if summary.closed_by_recovery => "recovered",
             (false, SessionState::Closed) => "closed",
             (false, SessionState::Open) => "interrupted",
         };
         Ok(SessionInfo {
             id: id.to_string(),
             state: state.into(),
+            stopped_because: summary.stopped_because.clone(),
             rows: summary.streams.iter().map(|s| (s.name.clone(), s.rows)).collect(),
             annotations: read_annotations(&dir).map_err(Refusal::internal)?,
             dir,

@@ -57,6 +57,11 @@ pub struct SessionSummary {
     pub recovery: RecoveryReport,
     /// How many recoveries the session has seen in all.
     pub recoveries_total: usize,
+    /// Why it was closed (its final status's `stopped_because`), once closed.
+    pub stopped_because: Option<String>,
+    /// Whether it was closed by a recovery after its writer died (final status
+    /// `recovered: true`), not by its writer.
+    pub closed_by_recovery: bool,
 }
 
 /// Summarizes the session at `dir`, recovering it first unless another process writes it.
@@ -99,6 +104,18 @@ fn summarize(
         recovered_rows: recovery.recovered_rows(),
         recovery,
         recoveries_total: manifest.recoveries.len(),
+        stopped_because: manifest
+            .final_status
+            .as_ref()
+            .and_then(|f| f.get("stopped_because"))
+            .and_then(|v| v.as_str())
+            .map(str::to_string),
+        closed_by_recovery: manifest
+            .final_status
+            .as_ref()
+            .and_then(|f| f.get("recovered"))
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false),
     })
 }
 

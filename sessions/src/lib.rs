@@ -5,6 +5,7 @@
 //!   manifest.json            format version, software version, resolved config, anchors,
 //!                            stream schema versions, recoveries, final status
 //!   .lock                    held by the process writing the session
+//!   ballast                  zeros that make room to close the session if the disk fills
 //!   streams/NAME/
 //!     wal-000003.arrows      the open write-ahead log: an Arrow IPC stream, fsynced per flush
 //!     seg-000001.parquet     compacted, immutable segments (zstd)
@@ -19,6 +20,7 @@
 //! session ([`Session::open`]) recovers any WAL left behind into a segment and says what
 //! it recovered.
 
+mod ballast;
 mod error;
 mod flush;
 mod inspect;
@@ -33,6 +35,7 @@ mod session;
 mod wal;
 mod writer;
 
+pub use ballast::BALLAST_FILE;
 pub use error::SessionError;
 pub use flush::FlushPolicy;
 pub use inspect::{SessionSummary, StreamSummary, inspect, peek};

@@ -87,6 +87,8 @@ impl Session {
     pub fn open(dir: &Path, policy: FlushPolicy) -> Result<(Arc<Session>, RecoveryReport), SessionError> {
         let lock = SessionLock::acquire(dir)?;
         let mut manifest = Manifest::read(dir)?;
+        // A writer that died left its ballast: the room is the disk's again.
+        crate::ballast::release(dir)?;
         let mut report = RecoveryReport::default();
         for name in stream_names(dir)? {
             report.merge(recover_stream(&name, &stream_dir(dir, &name))?);
@@ -103,6 +105,18 @@ impl Session {
             lock: Arc::new(lock),
         };
         Ok((Arc::new(session), report))
+    }
+
+    /// Keeps `bytes` of the output disk for closing this session if the disk fills (see
+    /// [`Session::release_ballast`]).
+    pub fn reserve_ballast(&self, bytes: u64) -> Result<(), SessionError> {
+        crate::ballast::reserve(&self.dir, bytes)
+    }
+
+    /// Gives the ballast's room back (a write failed: the close needs it); false if there
+    /// was none.
+    pub fn release_ballast(&self) -> Result<bool, SessionError> {
+        crate::ballast::release(&self.dir)
     }
 
     /// The session directory.
@@ -242,6 +256,7 @@ impl Session {
 
     /// Marks the session closed with the writer's final status. Writers should be closed first.
     pub fn close(&self, final_status: serde_json::Value) -> Result<(), SessionError> {
+        crate::ballast::release(&self.dir)?;
         let mut manifest = lock(&self.manifest);
         manifest.state = SessionState::Closed;
         manifest.final_status = Some(final_status);

@@ -1,7 +1,7 @@
 //! The write-ahead log: an Arrow IPC stream file, one batch per flush, fsynced.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read};
+use std::io::{BufReader, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use arrow::datatypes::SchemaRef;
@@ -11,25 +11,34 @@ use arrow::record_batch::RecordBatch;
 
 use crate::error::SessionError;
 
-/// An open WAL being appended to.
+/// An open WAL being appended to. Each batch is encoded in memory first and then written
+/// at the end of the last intact batch, so a write that fails (a full disk) is cut off
+/// again and the same file takes the retry: one WAL however often a flush is retried.
 pub struct WalWriter {
     path: PathBuf,
-    writer: StreamWriter<BufWriter<File>>,
+    encoder: StreamWriter<Vec<u8>>,
+    file: File,
+    good_len: u64,
     rows: u64,
 }
 
 impl WalWriter {
-    /// Creates the WAL at `path` and makes its schema header durable.
+    /// Creates the WAL at `path` and makes its schema header durable; a WAL that could not
+    /// take its header is removed again.
     pub fn create(path: &Path, schema: &SchemaRef) -> Result<WalWriter, SessionError> {
         let file = File::options()
             .create_new(true)
             .write(true)
             .open(path)
             .map_err(SessionError::io(path, "creating the WAL"))?;
-        let writer = StreamWriter::try_new(BufWriter::new(file), schema)
+        let encoder = StreamWriter::try_new(Vec::new(), schema)
             .map_err(|source| SessionError::Ipc { path: path.to_path_buf(), source })?;
-        let mut wal = WalWriter { path: path.to_path_buf(), writer, rows: 0 };
-        wal.sync()?;
+        let mut wal = WalWriter { path: path.to_path_buf(), encoder, file, good_len: 0, rows: 0 };
+        if let Err(e) = wal.write_encoded() {
+            drop(wal);
+            let _ = std::fs::remove_file(path);
+            return Err(e);
+        }
         Ok(wal)
     }
 
@@ -38,22 +47,41 @@ impl WalWriter {
         self.rows
     }
 
-    /// Appends `batch` and makes it durable (write, flush, fsync).
+    /// Appends `batch` and makes it durable (write, fsync). On failure the file is cut
+    /// back to its last intact batch and stays usable.
     pub fn append_durable(&mut self, batch: &RecordBatch) -> Result<(), SessionError> {
-        self.writer.write(batch).map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.encoder.write(batch).map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.write_encoded()?;
         self.rows += batch.num_rows() as u64;
-        self.sync()
+        Ok(())
     }
 
-    fn sync(&mut self) -> Result<(), SessionError> {
-        self.writer.flush().map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
-        self.writer.get_ref().get_ref().sync_data().map_err(SessionError::io(&self.path, "fsync of the WAL"))
+    /// Writes what the encoder holds after the last intact bytes and fsyncs.
+    fn write_encoded(&mut self) -> Result<(), SessionError> {
+        let bytes = std::mem::take(self.encoder.get_mut());
+        let result = self
+            .file
+            .seek(SeekFrom::Start(self.good_len))
+            .and_then(|_| self.file.write_all(&bytes))
+            .map_err(SessionError::io(&self.path, "writing the WAL"))
+            .and_then(|()| self.file.sync_data().map_err(SessionError::io(&self.path, "fsync of the WAL")));
+        match result {
+            Ok(()) => {
+                self.good_len += bytes.len() as u64;
+                Ok(())
+            }
+            Err(e) => {
+                // Best effort: a torn tail left here is cut off by recovery anyway.
+                let _ = self.file.set_len(self.good_len);
+                Err(e)
+            }
+        }
     }
 
     /// Writes the end-of-stream marker and closes the file.
     pub fn finish(mut self) -> Result<PathBuf, SessionError> {
-        self.writer.finish().map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
-        self.sync()?;
+        self.encoder.finish().map_err(|source| SessionError::Ipc { path: self.path.clone(), source })?;
+        self.write_encoded()?;
         Ok(self.path)
     }
 }

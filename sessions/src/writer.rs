@@ -34,7 +34,14 @@ pub struct StreamStats {
     pub segments: u64,
     /// Bytes of Arrow data flushed (the in-memory size of the batches).
     pub bytes: u64,
+    /// Flushes that failed (their rows stayed buffered for the next try).
+    pub failed_flushes: u64,
+    /// Rows refused because `max_pending_rows` were already waiting for a failing disk.
+    pub lost_rows: u64,
 }
+
+/// The longest wait between two tries of a failing flush, ns.
+const RETRY_MAX_NS: u64 = 5_000_000_000;
 
 /// The single writer of one stream of a session.
 pub struct StreamWriter<R: StreamRecord> {
@@ -48,6 +55,14 @@ pub struct StreamWriter<R: StreamRecord> {
     wal_seq: u64,
     next_seq: u64,
     stats: StreamStats,
+    retry: Option<Retry>,
+}
+
+/// When a failing flush is tried again: after the flush interval, doubling up to 5 s.
+#[derive(Clone, Copy, Debug)]
+struct Retry {
+    at: HostTimeNs,
+    delay_ns: u64,
 }
 
 impl<R: StreamRecord> std::fmt::Debug for StreamWriter<R> {
@@ -78,36 +93,72 @@ impl<R: StreamRecord> StreamWriter<R> {
             wal_seq: 0,
             next_seq,
             stats: StreamStats::default(),
+            retry: None,
         })
     }
 
-    /// Accepts `row`, flushing if the policy says so.
+    /// Accepts `row`, flushing if the policy says so. While flushes fail, rows stay buffered
+    /// up to `max_pending_rows`; rows beyond are counted in [`StreamStats::lost_rows`], and
+    /// the flush is tried again on a backoff, not on every row.
     pub fn append(&mut self, row: R, now: HostTimeNs) -> Result<Option<FlushReport>, SessionError> {
+        if self.pending.len() >= self.policy.max_pending_rows {
+            self.stats.lost_rows += 1;
+            return self.tick(now);
+        }
         self.pending.push(row);
         self.pending_since.get_or_insert(now);
         self.stats.accepted_rows += 1;
-        if self.pending.len() >= self.policy.rows {
-            return self.flush();
+        if self.retry.is_none() && self.pending.len() >= self.policy.rows {
+            return self.flush_at(now);
         }
         self.tick(now)
     }
 
-    /// Flushes if the oldest buffered row has waited longer than the flush interval.
+    /// Flushes if the oldest buffered row has waited longer than the flush interval (or,
+    /// after a failed flush, once its retry is due).
     pub fn tick(&mut self, now: HostTimeNs) -> Result<Option<FlushReport>, SessionError> {
-        match self.pending_since {
-            Some(since) if now.saturating_since(since) >= self.policy.interval_ns() => self.flush(),
-            _ => Ok(None),
+        let due = match (self.retry, self.pending_since) {
+            (Some(r), _) => now >= r.at,
+            (None, Some(since)) => now.saturating_since(since) >= self.policy.interval_ns(),
+            (None, None) => false,
+        };
+        if due { self.flush_at(now) } else { Ok(None) }
+    }
+
+    fn flush_at(&mut self, now: HostTimeNs) -> Result<Option<FlushReport>, SessionError> {
+        let result = self.flush();
+        if result.is_err() {
+            let delay_ns = self.retry.map_or(self.policy.interval_ns(), |r| r.delay_ns.saturating_mul(2));
+            let delay_ns = delay_ns.clamp(1_000_000, RETRY_MAX_NS);
+            self.retry = Some(Retry { at: HostTimeNs(now.0.saturating_add(delay_ns)), delay_ns });
         }
+        result
+    }
+
+    /// Whether the last flush failed (the rows wait for the next try).
+    pub fn failing(&self) -> bool {
+        self.retry.is_some()
     }
 
     /// Writes the buffered rows to the WAL as one batch and fsyncs it.
     ///
-    /// On failure the rows stay buffered (and the WAL is abandoned for a new one), so a
-    /// later flush can retry without losing what was accepted.
+    /// On failure the rows stay buffered and the WAL is cut back to its last intact batch,
+    /// so a later flush retries into the same file without losing what was accepted.
     pub fn flush(&mut self) -> Result<Option<FlushReport>, SessionError> {
         if self.pending.is_empty() {
+            self.retry = None;
             return Ok(None);
         }
+        let result = self.write_pending();
+        if result.is_err() {
+            self.stats.failed_flushes += 1;
+        } else {
+            self.retry = None;
+        }
+        result
+    }
+
+    fn write_pending(&mut self) -> Result<Option<FlushReport>, SessionError> {
         let batch =
             to_batch(&self.pending).map_err(|source| SessionError::Schema { path: self.dir.clone(), source })?;
         let wal = match &mut self.wal {
@@ -119,12 +170,7 @@ impl<R: StreamRecord> StreamWriter<R> {
                 self.wal.insert(WalWriter::create(&wal_path(&self.dir, seq), &self.schema)?)
             }
         };
-        if let Err(e) = wal.append_durable(&batch) {
-            // A half-written IPC message poisons the file: start a fresh WAL next time;
-            // recovery keeps this one's intact batches.
-            self.wal = None;
-            return Err(e);
-        }
+        wal.append_durable(&batch)?;
         let rows = self.pending.len();
         self.pending.clear();
         self.pending_since = None;

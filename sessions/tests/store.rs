@@ -65,7 +65,8 @@ fn copy_dir(from: &Path, to: &Path) {
 fn rows_roundtrip_across_segments_in_order() {
     let tmp = ok(tempfile::tempdir());
     let dir = tmp.path().join("s");
-    let session = new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 25 });
+    let session =
+        new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 25, ..FlushPolicy::default() });
     let mut w = ok(session.writer::<MocapFrame>());
     for i in 0..103 {
         ok(w.append(frame(i), HostTimeNs(i)));
@@ -98,7 +99,10 @@ fn a_large_segment_is_written_in_bounded_row_groups_and_reads_back_in_order() {
     let tmp = ok(tempfile::tempdir());
     let dir = tmp.path().join("s");
     let rows = 2 * stretchcap_sessions::ROW_GROUP_ROWS as u64 + 1_000;
-    let session = new_session(&dir, FlushPolicy { rows: 1_000, interval_ms: 100_000, segment_rows: rows });
+    let session = new_session(
+        &dir,
+        FlushPolicy { rows: 1_000, interval_ms: 100_000, segment_rows: rows, ..FlushPolicy::default() },
+    );
     let mut w = ok(session.writer::<MocapFrame>());
     for i in 0..rows {
         ok(w.append(frame(i), HostTimeNs(i)));
@@ -123,7 +127,10 @@ fn a_large_segment_is_written_in_bounded_row_groups_and_reads_back_in_order() {
 #[test]
 fn flush_by_rows_and_by_interval() {
     let tmp = ok(tempfile::tempdir());
-    let session = new_session(&tmp.path().join("s"), FlushPolicy { rows: 5, interval_ms: 100, segment_rows: 1000 });
+    let session = new_session(
+        &tmp.path().join("s"),
+        FlushPolicy { rows: 5, interval_ms: 100, segment_rows: 1000, ..FlushPolicy::default() },
+    );
     let mut w = ok(session.writer::<MocapFrame>());
     let ms = 1_000_000;
     // Four rows within 100 ms: nothing flushed yet.
@@ -161,7 +168,8 @@ fn another_process_cannot_open_a_session_being_written() {
 /// Writes 3 flushed batches of 10 rows, then snapshots the directory as a crash would leave it.
 fn crashed_copy(tmp: &Path) -> std::path::PathBuf {
     let dir = tmp.join("live");
-    let session = new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 1000 });
+    let session =
+        new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 1000, ..FlushPolicy::default() });
     let mut w = ok(session.writer::<MocapFrame>());
     for i in 0..35 {
         ok(w.append(frame(i), HostTimeNs(i)));
@@ -223,7 +231,8 @@ fn wal_with_a_garbage_header_is_quarantined_not_fatal() {
 fn corrupt_segment_is_named_and_other_segments_stay_readable() {
     let tmp = ok(tempfile::tempdir());
     let dir = tmp.path().join("s");
-    let session = new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 10 });
+    let session =
+        new_session(&dir, FlushPolicy { rows: 10, interval_ms: 100, segment_rows: 10, ..FlushPolicy::default() });
     let mut w = ok(session.writer::<MocapFrame>());
     for i in 0..30 {
         ok(w.append(frame(i), HostTimeNs(i)));
@@ -293,7 +302,10 @@ fn dropping_a_writer_makes_buffered_rows_durable() {
     let tmp = ok(tempfile::tempdir());
     let dir = tmp.path().join("s");
     {
-        let session = new_session(&dir, FlushPolicy { rows: 1000, interval_ms: 10_000, segment_rows: 1000 });
+        let session = new_session(
+            &dir,
+            FlushPolicy { rows: 1000, interval_ms: 10_000, segment_rows: 1000, ..FlushPolicy::default() },
+        );
         let mut w = ok(session.writer::<MocapFrame>());
         for i in 0..7 {
             ok(w.append(frame(i), HostTimeNs(i)));

@@ -48,11 +48,14 @@ pub struct FlushConfig {
     pub interval_ms: u64,
     /// Compact the WAL into a Parquet segment once it holds this many rows.
     pub segment_rows: u64,
+    /// Rows a stream keeps in memory while its flushes fail (a full disk); rows beyond
+    /// them are counted as lost.
+    pub max_pending_rows: usize,
 }
 
 impl Default for FlushConfig {
     fn default() -> Self {
-        Self { rows: 4096, interval_ms: 100, segment_rows: 100_000 }
+        Self { rows: 4096, interval_ms: 100, segment_rows: 100_000, max_pending_rows: 65_536 }
     }
 }
 

@@ -100,6 +100,9 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
     if config.flush.segment_rows < config.flush.rows as u64 {
         return Err(value("flush.segment_rows", "must be at least flush.rows".into()));
     }
+    if config.flush.max_pending_rows < config.flush.rows {
+        return Err(value("flush.max_pending_rows", "must be at least flush.rows".into()));
+    }
     for (name, stage) in &config.stages {
         if !KNOWN_STAGES.contains(&name.as_str()) {
             return Err(value(
@@ -113,6 +116,17 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
     }
     if config.serve.listen.parse::<std::net::SocketAddr>().is_err() {
         return Err(value("serve.listen", format!("{:?} is not an address like 127.0.0.1:7878", config.serve.listen)));
+    }
+    for (key, ms) in [
+        ("serve.http_header_timeout_ms", config.serve.http_header_timeout_ms),
+        ("serve.http_request_timeout_ms", config.serve.http_request_timeout_ms),
+    ] {
+        if ms == 0 {
+            return Err(value(key, "must be at least 1 ms".into()));
+        }
+    }
+    if config.serve.http_max_connections == 0 {
+        return Err(value("serve.http_max_connections", "must be at least 1".into()));
     }
     if let Some(view) = &config.serve.view
         && view.parse::<std::net::SocketAddr>().is_err()

@@ -19,10 +19,21 @@ pub struct ServeConfig {
     /// Free space to keep on the output disk, MB: below it the open session is closed and
     /// new ones are refused.
     pub disk_reserve_mb: u64,
+    /// Room each session keeps on the output disk for closing itself if a write fails
+    /// anyway (another program filled the disk between two looks), MB: a file of zeros
+    /// deleted at the failure, so the last rows, the segments and the manifest fit.
+    pub disk_ballast_mb: u64,
     /// Reconstruct (and label, if `[label] online`) live with this model while recording.
     pub model: Option<PathBuf>,
     /// Serve the browser viewer here while a model is configured.
     pub view: Option<String>,
+    /// Time a client has to send a request's headers, ms (also the keep-alive idle
+    /// timeout): slow and idle connections are closed after it.
+    pub http_header_timeout_ms: u64,
+    /// Time a request's handler has to answer, ms (`408` after it).
+    pub http_request_timeout_ms: u64,
+    /// Connections the control API and the viewer each serve at once; more wait.
+    pub http_max_connections: usize,
 }
 
 impl Default for ServeConfig {
@@ -32,8 +43,12 @@ impl Default for ServeConfig {
             token: None,
             token_env: "STRETCHCAP_TOKEN".into(),
             disk_reserve_mb: 1024,
+            disk_ballast_mb: 16,
             model: None,
             view: None,
+            http_header_timeout_ms: 10_000,
+            http_request_timeout_ms: 30_000,
+            http_max_connections: 512,
         }
     }
 }

@@ -17,6 +17,7 @@ pub mod lab;
 pub mod label_take;
 pub mod labeler;
 pub mod mocap;
+pub mod natnet_discover;
 pub mod natnet_source;
 pub mod reconstruction_model;
 pub mod reconstructor;

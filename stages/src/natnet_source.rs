@@ -169,7 +169,10 @@ async fn run_bound(
             "NatNet data socket: receive buffer {granted} bytes granted of {RECEIVE_BUFFER} asked; raise net.core.rmem_max so a busy moment does not drop frames"
         );
     }
-    let connect = natnet::encode_connect("stretchcap", [config.version.major, config.version.minor, 0, 0]);
+    // The first hello announces the configured version; once a server has said which it
+    // streams (Motive 2.x: 3.0, 3.x: 4.x), reconnects announce that one.
+    let hello = |v: NatNetVersion| natnet::encode_connect("stretchcap", [v.major, v.minor, 0, 0]);
+    let mut connect = hello(config.version);
     let keepalive_msg = natnet::encode_keepalive();
     let mut buf = vec![0u8; 65_536];
     let mut multicast_buf = vec![0u8; 65_536];
@@ -235,6 +238,7 @@ async fn run_bound(
                                 multicast = Some((at, own));
                             }
                         }
+                        connect = hello(info.version());
                         let fresh = server_data.replace(data).is_none();
                         let _ = socket.send_to(&keepalive_msg, data).await;
                         // A late answer to an earlier NAT_CONNECT is no new connection.

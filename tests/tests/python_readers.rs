@@ -18,7 +18,7 @@ use stretchcap_tests::mocap_frame;
 fn pyarrow_reads_rows_and_schema_metadata() -> Result<(), Box<dyn std::error::Error>> {
     let tmp = tempfile::tempdir()?;
     let dir = tmp.path().join("s");
-    let policy = FlushPolicy { rows: 100, interval_ms: 100, segment_rows: 300 };
+    let policy = FlushPolicy { rows: 100, interval_ms: 100, segment_rows: 300, ..FlushPolicy::default() };
     let session: Arc<Session> = Session::create(
         &dir,
         serde_json::json!({"test": "pyarrow"}),

@@ -13,7 +13,8 @@ use stretchcap_stages::graph::LiveReconstruction;
 const PAGE_QUEUE: usize = 16;
 
 /// Spawns the viewer stage under `spawner`, hooks it to `reconstruction`'s outputs and the
-/// board's cell frames, and starts serving the scene of `mesh` (layout `name`) at `addr`.
+/// board's cell frames, and starts serving the scene of `mesh` (layout `name`) at `addr`
+/// (beyond loopback only with a `token`).
 pub async fn attach_viewer(
     spawner: &Spawner,
     addr: SocketAddr,
@@ -21,9 +22,10 @@ pub async fn attach_viewer(
     mesh: &SensorMesh,
     timeline: Option<Timeline>,
     reconstruction: &mut LiveReconstruction,
+    token: Option<std::sync::Arc<str>>,
 ) -> Result<ViewerServer, ViewerError> {
-    if !addr.ip().is_loopback() {
-        tracing::warn!("the viewer listens on {addr}, beyond this machine; it has no authentication");
+    if !addr.ip().is_loopback() && token.is_none() {
+        return Err(ViewerError::Unprotected(addr));
     }
     let scene = Scene::new(name, mesh, &reconstruction.model.marker_vertices, timeline);
     let (frames, _) = tokio::sync::broadcast::channel(PAGE_QUEUE);
@@ -39,8 +41,8 @@ pub async fn attach_viewer(
     w.latency.push(spawner.edge("reconstructor->viewer.latency", "viewer", &stage));
     reconstruction.cell_watchers.push(spawner.edge("board->viewer", "viewer", &stage));
     reconstruction.labeled_watchers.push(spawner.edge("labeler->viewer", "viewer", &stage));
-    let server =
-        ViewerServer::start(addr, &default_assets_dir(), scene, frames, spawner.events().meters().clone()).await?;
+    let meters = spawner.events().meters().clone();
+    let server = ViewerServer::start(addr, &default_assets_dir(), scene, frames, meters, token).await?;
     tracing::info!("viewer at http://{}/", server.addr());
     Ok(server)
 }

@@ -29,6 +29,11 @@ pub enum ViewerError {
     /// The page or its script is not where the viewer serves it from.
     #[error("viewer: {0} is missing (the page and script live in the viewer crate's web/ folder)")]
     MissingPage(String),
+    /// Off loopback without a token: anyone on the network could watch.
+    #[error(
+        "viewer: listening on {0}, beyond this machine, needs a token (serve's [serve] token); bind 127.0.0.1 and tunnel (ssh -L) instead"
+    )]
+    Unprotected(SocketAddr),
     /// The address cannot be bound.
     #[error("viewer: cannot listen on {addr}: {source}")]
     Bind {
@@ -48,12 +53,17 @@ pub fn default_assets_dir() -> PathBuf {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("web"))
 }
 
+/// The cookie a page gets once it came with `?token=`, so its script, scene and
+/// WebSocket requests carry the token too.
+const TOKEN_COOKIE: &str = "stretchcap_token";
+
 #[derive(Clone)]
 struct Shared {
     scene: Arc<Scene>,
     frames: broadcast::Sender<Arc<Vec<u8>>>,
     report: Arc<Mutex<serde_json::Value>>,
     meters: Meters,
+    token: Option<Arc<str>>,
 }
 
 /// The running viewer server.
@@ -66,14 +76,20 @@ pub struct ViewerServer {
 impl ViewerServer {
     /// Serves `scene` and the frames sent on `frames` at `addr`: the page and its script
     /// from `assets` (`index.html`, `app.js`), three.js from `assets/node_modules/three`;
-    /// page lag is counted in `meters` as `viewer.dropped`.
+    /// page lag is counted in `meters` as `viewer.dropped`. With `token`, every request
+    /// needs it (`Authorization: Bearer`, or `?token=` once, which sets a cookie); off
+    /// loopback a token is required.
     pub async fn start(
         addr: SocketAddr,
         assets: &Path,
         scene: Scene,
         frames: broadcast::Sender<Arc<Vec<u8>>>,
         meters: Meters,
+        token: Option<Arc<str>>,
     ) -> Result<ViewerServer, ViewerError> {
+        if !addr.ip().is_loopback() && token.is_none() {
+            return Err(ViewerError::Unprotected(addr));
+        }
         let three = assets.join("node_modules/three");
         if !three.join("build/three.module.js").is_file() {
             return Err(ViewerError::MissingAssets(assets.display().to_string()));
@@ -83,7 +99,7 @@ impl ViewerServer {
             return Err(ViewerError::MissingPage(missing.display().to_string()));
         }
         let report = Arc::new(Mutex::new(serde_json::json!({})));
-        let shared = Shared { scene: Arc::new(scene), frames, report: report.clone(), meters };
+        let shared = Shared { scene: Arc::new(scene), frames, report: report.clone(), meters, token };
         let app = Router::new()
             .route_service("/", ServeFile::new(page))
             .route_service("/app.js", ServeFile::new(script))
@@ -91,15 +107,14 @@ impl ViewerServer {
             .route("/api/report", get(get_report).post(post_report))
             .route("/ws", get(socket))
             .nest_service("/vendor/three", ServeDir::new(three))
+            .layer(axum::middleware::from_fn_with_state(shared.clone(), require_token))
             .with_state(shared);
         let listener =
             tokio::net::TcpListener::bind(addr).await.map_err(|source| ViewerError::Bind { addr, source })?;
         let addr = listener.local_addr().map_err(|source| ViewerError::Bind { addr, source })?;
-        let task = tokio::spawn(async move {
-            if let Err(e) = axum::serve(listener, app).await {
-                tracing::error!(error = %e, "viewer server stopped");
-            }
-        });
+        let limits = stretchcap_http::Limits::default();
+        let stats = stretchcap_http::HttpStats::default();
+        let task = tokio::spawn(stretchcap_http::serve(listener, app, limits, stats, std::future::pending()));
         Ok(ViewerServer { addr, report, task })
     }
 
@@ -117,6 +132,49 @@ impl ViewerServer {
     pub fn stop(self) {
         self.task.abort();
     }
+}
+
+/// The token a request carries: a bearer header, the cookie, or `?token=` (then `true`).
+fn given_token(req: &axum::extract::Request) -> Option<(String, bool)> {
+    let h = req.headers();
+    let bearer = h.get(axum::http::header::AUTHORIZATION).and_then(|v| v.to_str().ok());
+    if let Some(t) = bearer.and_then(|v| v.strip_prefix("Bearer ")) {
+        return Some((t.to_string(), false));
+    }
+    let cookies = h.get_all(axum::http::header::COOKIE).iter().filter_map(|v| v.to_str().ok());
+    for c in cookies.flat_map(|v| v.split(';')) {
+        if let Some(t) = c.trim().strip_prefix(TOKEN_COOKIE).and_then(|r| r.strip_prefix('=')) {
+            return Some((t.to_string(), false));
+        }
+    }
+    let query = req.uri().query().unwrap_or("");
+    query.split('&').find_map(|kv| kv.strip_prefix("token=")).map(|t| (t.to_string(), true))
+}
+
+async fn require_token(
+    State(s): State<Shared>,
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    let Some(token) = &s.token else { return next.run(req).await };
+    let given = given_token(&req);
+    let ok = given.as_ref().is_some_and(|(t, _)| constant_time_eq::constant_time_eq(t.as_bytes(), token.as_bytes()));
+    if !ok {
+        s.meters.add("viewer.unauthorized", 1);
+        return (
+            axum::http::StatusCode::UNAUTHORIZED,
+            "the viewer needs the service's token: open it as /?token=TOKEN",
+        )
+            .into_response();
+    }
+    let mut response = next.run(req).await;
+    if given.is_some_and(|(_, from_query)| from_query) {
+        let cookie = format!("{TOKEN_COOKIE}={token}; HttpOnly; SameSite=Strict; Path=/");
+        if let Ok(v) = axum::http::HeaderValue::from_str(&cookie) {
+            response.headers_mut().insert(axum::http::header::SET_COOKIE, v);
+        }
+    }
+    response
 }
 
 async fn get_report(State(s): State<Shared>) -> Json<serde_json::Value> {

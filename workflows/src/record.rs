@@ -123,7 +123,7 @@ pub fn capture(args: &RecordSpec, with_mocap: bool, observer: &dyn Observer) -> 
         let spawner = Spawner::new(config.clone(), clock.clone());
         let viewer = match (args.view, spec.reconstruction.as_mut(), &mesh) {
             (Some(addr), Some(r), Some(mesh)) => {
-                let v = attach_viewer(&spawner, addr, &layout.name, mesh, None, r).await?;
+                let v = attach_viewer(&spawner, addr, &layout.name, mesh, None, r, None).await?;
                 observer.note(&format!("viewer at http://{}/", v.addr()));
                 Some(v)
             }

@@ -137,7 +137,7 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
         let spawner = Spawner::new(config, SystemClock::shared());
         let viewer = match (args.view, spec.reconstruction.as_mut(), &mesh) {
             (Some(addr), Some(r), Some(mesh)) => {
-                let v = attach_viewer(&spawner, addr, &layout.name, mesh, timeline, r).await?;
+                let v = attach_viewer(&spawner, addr, &layout.name, mesh, timeline, r, None).await?;
                 observer.note(&format!("viewer at http://{}/", v.addr()));
                 Some(v)
             }

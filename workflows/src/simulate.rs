@@ -61,7 +61,7 @@ pub fn simulate(args: &SimulateSpec, observer: &dyn Observer) -> crate::Result<S
         }
         std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
     }
-    let policy = FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000 };
+    let policy = FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 200_000, ..FlushPolicy::default() };
     let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: built.params.start_ns };
     let session = Session::create(&args.out, built.config_json(), anchors, policy)
         .with_context(|| format!("creating session {}", args.out.display()))?;

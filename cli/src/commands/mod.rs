@@ -9,6 +9,7 @@ pub mod import;
 pub mod inspect;
 pub mod label;
 pub mod mesh;
+pub mod mocap;
 pub mod record;
 pub mod replay;
 pub mod serve;

@@ -16,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rate: u64 = args.next().ok_or("missing RATE_HZ")?.parse()?;
     let interval_ms: u64 = args.next().ok_or("missing FLUSH_INTERVAL_MS")?.parse()?;
     let clock = SystemClock::new();
-    let policy = FlushPolicy { rows: usize::MAX, interval_ms, segment_rows: 500 };
+    let policy = FlushPolicy { rows: usize::MAX, interval_ms, segment_rows: 500, ..FlushPolicy::default() };
     let anchors = Anchors { wall_origin_ns: clock.origin_wall().0, monotonic_start_ns: clock.now().0 };
     let session =
         Session::create(std::path::Path::new(&dir), serde_json::json!({"fixture": "steady-writer"}), anchors, policy)?;
