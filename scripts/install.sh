@@ -29,3 +29,11 @@ if [ ! -f "$VIEWER/node_modules/three/build/three.module.js" ]; then
   npm ci --prefix "$VIEWER" --no-audit --no-fund --loglevel=error
 fi
 node -e 'console.log("viewer: three " + require(process.argv[1] + "/node_modules/three/package.json").version)' "$VIEWER"
+
+# cargo-fuzz for the fuzz targets in fuzz/ (scripts/fuzz.sh; .ci/run runs each a few
+# seconds). libFuzzer's instrumentation needs the nightly toolchain, which this machine kind
+# carries beside stable.
+if rustup toolchain list 2>/dev/null | grep -q '^nightly' && ! command -v cargo-fuzz >/dev/null 2>&1; then
+  cargo install cargo-fuzz --locked --quiet
+fi
+command -v cargo-fuzz >/dev/null 2>&1 && cargo fuzz --version || echo "cargo-fuzz: not installed (no nightly toolchain)"

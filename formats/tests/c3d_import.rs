@@ -80,3 +80,27 @@ fn our_export_reads_back_with_one_track_per_visible_run() {
     let err = import_c3d(&not_c3d).unwrap_err().to_string();
     assert!(err.contains("x.c3d"), "{err}");
 }
+
+/// Block indices that point before the header or the parameters (found by the fuzzer: an
+/// index underflow panicked in c3dio) are errors naming the file, never a panic; the bytes
+/// reader and the file reader agree.
+#[test]
+fn a_header_pointing_at_impossible_blocks_is_an_error() {
+    let good = std::fs::read(data("sample_16_basketball.c3d")).unwrap();
+    assert!(stretchcap_formats::parse_c3d(&good, "b.c3d").is_ok());
+    let dir = tempfile::tempdir().unwrap();
+    for (what, byte, value) in [("parameter block 0", 0, 0u8), ("parameter block 1", 0, 1), ("data block 1", 16, 1)] {
+        let mut bad = good.clone();
+        bad[byte] = value;
+        if byte == 16 {
+            bad[17] = 0;
+        }
+        let e = stretchcap_formats::parse_c3d(&bad, "bad.c3d").unwrap_err().to_string();
+        assert!(e.contains("bad.c3d") && e.contains("StartBlock"), "{what}: {e}");
+        let path = dir.path().join("bad.c3d");
+        std::fs::write(&path, &bad).unwrap();
+        let e = import_c3d(&path).unwrap_err().to_string();
+        assert!(e.contains("StartBlock"), "{what} from the file: {e}");
+    }
+    assert!(stretchcap_formats::parse_c3d(&good[..300], "short.c3d").is_err());
+}

@@ -3,42 +3,12 @@
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
-
 use crate::ServiceError;
 
 /// The file a session's annotations live in.
 pub const ANNOTATIONS_FILE: &str = "annotations.json";
 
-/// What an experimenter notes about a session.
-#[derive(Debug, Default, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Annotations {
-    /// Who wears the sensor.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub subject: Option<String>,
-    /// A photo of the sensor's placement (a path on the capture PC).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub placement_photo: Option<String>,
-    /// Free notes.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub notes: Option<String>,
-}
-
-impl Annotations {
-    /// Replaces every field `update` gives.
-    pub fn merge(&mut self, update: Annotations) {
-        if update.subject.is_some() {
-            self.subject = update.subject;
-        }
-        if update.placement_photo.is_some() {
-            self.placement_photo = update.placement_photo;
-        }
-        if update.notes.is_some() {
-            self.notes = update.notes;
-        }
-    }
-}
+pub use stretchcap_api::Annotations;
 
 /// The annotations of the session at `dir` (none yet: empty).
 pub fn read_annotations(dir: &Path) -> Result<Annotations, ServiceError> {

@@ -49,24 +49,16 @@ impl From<Refusal> for ApiError {
     }
 }
 
-/// Parses a JSON body (an empty one is `T::default()`), with an error naming the field.
-fn body<T: DeserializeOwned + Default>(headers: &HeaderMap, bytes: &Bytes) -> Result<T, ApiError> {
-    if bytes.iter().all(u8::is_ascii_whitespace) {
-        return Ok(T::default());
-    }
-    let json = headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .is_none_or(|v| v.split(';').next().is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json")));
-    if !json {
-        return Err(ApiError(StatusCode::UNSUPPORTED_MEDIA_TYPE, "the body must be application/json".into()));
-    }
-    let de = &mut serde_json::Deserializer::from_slice(bytes);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let at = if path == "." { String::new() } else { format!(" at {path}") };
-        ApiError(StatusCode::BAD_REQUEST, format!("the JSON body{at}: {inner}"))
+/// Parses a JSON request body with `stretchcap_api::parse_body` (an empty one is
+/// `T::default()`); the refusal names the field.
+fn parse_body<T: DeserializeOwned + Default>(headers: &HeaderMap, bytes: &Bytes) -> Result<T, ApiError> {
+    let content_type = headers.get(header::CONTENT_TYPE).map(|v| v.to_str().unwrap_or("(not text)"));
+    stretchcap_api::parse_body(content_type, bytes).map_err(|e| {
+        let status = match e {
+            stretchcap_api::BodyError::NotJson => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            stretchcap_api::BodyError::Invalid { .. } => StatusCode::BAD_REQUEST,
+        };
+        ApiError(status, e.to_string())
     })
 }
 
@@ -107,7 +99,7 @@ async fn list(State(s): State<ApiState>) -> Result<impl IntoResponse, ApiError> 
 }
 
 async fn start(State(s): State<ApiState>, headers: HeaderMap, bytes: Bytes) -> Result<impl IntoResponse, ApiError> {
-    let req: StartRequest = body(&headers, &bytes)?;
+    let req: StartRequest = parse_body(&headers, &bytes)?;
     Ok((StatusCode::CREATED, Json(s.service.start_session(req).await?)))
 }
 
@@ -139,7 +131,7 @@ async fn annotate(
     headers: HeaderMap,
     bytes: Bytes,
 ) -> Result<impl IntoResponse, ApiError> {
-    let update: Annotations = body(&headers, &bytes)?;
+    let update: Annotations = parse_body(&headers, &bytes)?;
     let id = resolve(&s, id).await?;
     Ok(Json(s.service.annotate(&id, update)?))
 }

@@ -29,6 +29,8 @@ pub struct EmulatorPlan {
     pub board_link: PathBuf,
     /// The mocap's command and data sockets, if a mocap is configured.
     pub mocap: Option<(SocketAddr, SocketAddr)>,
+    /// The group and port the mocap multicasts to, if it does.
+    pub mocap_multicast: Option<SocketAddr>,
     /// Where take descriptions go.
     pub takes: PathBuf,
 }
@@ -60,11 +62,19 @@ pub fn plan(config: &SessionConfig, e: &EmulatorsConfig) -> Result<EmulatorPlan,
         }
         _ => None,
     };
+    let mocap_multicast =
+        match &e.mocap_multicast {
+            Some(m) => Some(m.parse().map_err(|_| {
+                ServiceError::Config(format!("emulators.mocap_multicast: {m:?} is not a group and port"))
+            })?),
+            None => None,
+        };
     Ok(EmulatorPlan {
         world,
         speed: e.speed,
         board_link: PathBuf::from(port),
         mocap,
+        mocap_multicast,
         takes: config.session.output_dir.join("emulators"),
     })
 }
@@ -82,7 +92,7 @@ async fn run_once(
     let options = LiveOptions { speed: plan.speed, take: Some(plan.takes.join(format!("{kind}-take-{run}.json"))) };
     match (kind, plan.mocap) {
         ("mocap", Some((command, data))) => {
-            let ports = MocapPorts { command, data, to: Vec::new(), multicast: None };
+            let ports = MocapPorts { command, data, to: Vec::new(), multicast: plan.mocap_multicast };
             let bound = BoundMocap::bind(built, &ports).await.map_err(|e| e.to_string())?;
             started();
             Ok(bound.run(built, &options).await.map(|_| ()).map_err(|e| e.to_string()))

@@ -43,23 +43,7 @@ impl Refusal {
     }
 }
 
-/// `POST /sessions`: start recording.
-#[derive(Debug, Default, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct StartRequest {
-    /// Name of the session (default: `[session] name`); its id is `NAME-UNIXSECONDS`.
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Who wears the sensor.
-    #[serde(default)]
-    pub subject: Option<String>,
-    /// A photo of the sensor's placement (a path on the capture PC).
-    #[serde(default)]
-    pub placement_photo: Option<String>,
-    /// Free notes.
-    #[serde(default)]
-    pub notes: Option<String>,
-}
+pub use stretchcap_api::StartRequest;
 
 /// One session as the API lists it.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

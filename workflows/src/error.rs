@@ -133,6 +133,8 @@ step_errors!(
     stretchcap_stages::natnet_source::BindError,
     stretchcap_stages::serial_source::OpenError,
     stretchcap_formats::ObjError,
+    stretchcap_formats::HandlesCsvError,
+    stretchcap_stages::natnet_discover::DiscoverError,
     stretchcap_stages::lab::LabError,
     stretchcap_stages::label_take::MarkerModelError,
     stretchcap_stages::reconstruction_model::LoadReconstructionError,

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::{Context, bail};
+use crate::Context;
 use stretchcap_deform::TriMesh;
 use stretchcap_deform::arap::{Arap, Handle};
 use stretchcap_deform::subspace::{HandleTarget, SubspaceArap, SubspaceParams};
@@ -40,39 +40,8 @@ pub struct DeformSpec {
 }
 
 fn read_handles(path: &std::path::Path, vertices: usize) -> crate::Result<Vec<Handle>> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    let headers = reader.headers().with_context(|| format!("{}: the header", path.display()))?.clone();
-    let want = ["vertex", "x", "y", "z"];
-    if headers.len() < 4 || (0..4).any(|i| headers.get(i).map(str::trim) != Some(want[i])) {
-        bail!(
-            "{}: line 1: the header must be `vertex,x,y,z`, got {:?}",
-            path.display(),
-            headers.iter().collect::<Vec<_>>()
-        );
-    }
-    let mut handles = Vec::new();
-    for record in reader.records() {
-        let record = record.with_context(|| format!("reading {}", path.display()))?;
-        let line = record.position().map_or(0, |p| p.line());
-        let field = |i: usize| record.get(i).map(str::trim).unwrap_or("");
-        let vertex: u32 = field(0)
-            .parse()
-            .with_context(|| format!("{}: line {line}: vertex {:?} is not an index", path.display(), field(0)))?;
-        if vertex as usize >= vertices {
-            bail!("{}: line {line}: vertex {vertex} does not exist; the mesh has {vertices}", path.display());
-        }
-        let mut position = [0.0; 3];
-        for (k, p) in position.iter_mut().enumerate() {
-            *p = field(k + 1).parse().ok().filter(|v: &f64| v.is_finite()).with_context(|| {
-                format!("{}: line {line}: {} {:?} is not a number", path.display(), want[k + 1], field(k + 1))
-            })?;
-        }
-        handles.push(Handle { vertex, position });
-    }
-    if handles.is_empty() {
-        bail!("{}: no handles", path.display());
-    }
-    Ok(handles)
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(stretchcap_formats::parse_handles_csv(&bytes, &path.display().to_string(), vertices)?)
 }
 
 /// A deformed mesh, written.

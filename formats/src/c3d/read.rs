@@ -21,6 +21,15 @@ use stretchcap_schemas::{FrameIndex, HostTimeNs};
 /// Why a C3D file could not be imported.
 #[derive(Debug, thiserror::Error)]
 pub enum C3dImportError {
+    /// It could not be read.
+    #[error("{file}: {source}")]
+    Read {
+        /// The file.
+        file: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
     /// c3dio could not parse it.
     #[error("{file}: not a readable C3D file: {message}")]
     Parse {
@@ -55,7 +64,14 @@ pub struct ImportedTake {
 /// Reads `path`.
 pub fn import_c3d(path: &Path) -> Result<ImportedTake, C3dImportError> {
     let file = path.display().to_string();
-    let c3d = c3dio::C3d::load_path(path.to_path_buf())
+    let bytes = std::fs::read(path).map_err(|source| C3dImportError::Read { file: file.clone(), source })?;
+    parse_c3d(&bytes, &file)
+}
+
+/// Reads a C3D file's bytes (`file` names it in errors).
+pub fn parse_c3d(bytes: &[u8], file: &str) -> Result<ImportedTake, C3dImportError> {
+    let file = file.to_string();
+    let c3d = c3dio::C3d::from_bytes(bytes)
         .map_err(|e| C3dImportError::Parse { file: file.clone(), message: format!("{e:?}") })?;
     let p = &c3d.points;
     let rate = f64::from(p.frame_rate);
