@@ -236,8 +236,13 @@ fn record_fails_loudly_when_a_source_cannot_start() {
 /// server unicasting or multicasting (Motive's default), and returns the mocap frames and
 /// where their datagrams came from.
 fn record_mocap(dir: &std::path::Path, multicast: bool) -> (Vec<MocapFrame>, Vec<String>) {
+    record_mocap_as(dir, multicast, "4.1")
+}
+
+/// [`record_mocap`] from a server speaking NatNet `natnet`.
+fn record_mocap_as(dir: &std::path::Path, multicast: bool, natnet: &str) -> (Vec<MocapFrame>, Vec<String>) {
     let exe = env!("CARGO_BIN_EXE_stretchcap");
-    let tag = if multicast { "multicast" } else { "unicast" };
+    let tag = format!("{}-{natnet}", if multicast { "multicast" } else { "unicast" });
     let link = dir.join(format!("tty-{tag}"));
     let (command, data) = (free_udp_port(), free_udp_port());
     let mut board = Command::new(exe)
@@ -248,7 +253,7 @@ fn record_mocap(dir: &std::path::Path, multicast: bool) -> (Vec<MocapFrame>, Vec
         .spawn()
         .unwrap();
     let mut mocap = Command::new(exe);
-    mocap.args(["sim", "mocap", "--scenario", "wrist", "--seed", "3", "--duration", "8"]);
+    mocap.args(["sim", "mocap", "--scenario", "wrist", "--seed", "3", "--duration", "8", "--natnet", natnet]);
     mocap.args(["--command", &format!("127.0.0.1:{command}"), "--data", &format!("127.0.0.1:{data}")]);
     if multicast {
         mocap.args(["--multicast", &format!("239.255.42.99:{data}")]);
@@ -260,7 +265,7 @@ fn record_mocap(dir: &std::path::Path, multicast: bool) -> (Vec<MocapFrame>, Vec
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let out = dir.join(tag);
+    let out = dir.join(&tag);
     let o = Command::new(exe)
         .args(["record", "--config", lab_config(dir, link.to_str().unwrap(), command, 0).to_str().unwrap()])
         .args(["--duration", "4", "--quiet", "--out", out.to_str().unwrap()])
@@ -308,4 +313,26 @@ fn record_takes_multicast_frames_as_it_takes_unicast_ones() {
     assert!(common >= 200, "only {common} frames in both recordings");
     let senders: std::collections::BTreeSet<&String> = sources.iter().collect();
     assert_eq!(senders.len(), 1, "datagrams from {senders:?}");
+}
+
+/// Motive 2.x streams NatNet 3.0: the client decodes by the version SERVERINFO announces,
+/// and records the same frames (positions, track ids, times) as from a 4.1 server.
+#[test]
+fn record_decodes_a_natnet_3_0_server_as_it_decodes_4_1() {
+    let _turn = one_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let (new, _) = record_mocap(dir.path(), false);
+    let (old, _) = record_mocap_as(dir.path(), false, "3.0");
+    assert!(old.len() >= 300, "NatNet 3.0: {} frames in 4 s at 100 Hz", old.len());
+    let by_number: std::collections::HashMap<u64, &MocapFrame> = new.iter().map(|f| (f.frame.0, f)).collect();
+    let key = |m: &stretchcap_schemas::streams::MocapMarker| (m.track_id, m.x_mm, m.y_mm, m.z_mm);
+    let mut common = 0;
+    for f in &old {
+        if let Some(n) = by_number.get(&f.frame.0) {
+            common += 1;
+            assert_eq!(f.markers.iter().map(key).collect::<Vec<_>>(), n.markers.iter().map(key).collect::<Vec<_>>());
+            assert_eq!(f.mocap_time_s, n.mocap_time_s, "frame {}", f.frame.0);
+        }
+    }
+    assert!(common >= 200, "only {common} frames in both recordings");
 }

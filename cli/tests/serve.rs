@@ -503,3 +503,34 @@ fn slow_clients_neither_block_health_nor_stay_connected() {
         }
     }
 }
+
+/// Motive's default through the service: the emulator multicasts (`[emulators]
+/// mocap_multicast`), SERVERINFO announces the group, and a session records every frame,
+/// none missing, all from the group's one sender.
+#[test]
+fn serve_records_a_multicasting_mocap() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = free_port();
+    let config = lab_config(dir.path(), free_port(), data);
+    let mut text = std::fs::read_to_string(&config).unwrap();
+    text.push_str(&format!("mocap_multicast = \"239.255.42.99:{data}\"\n"));
+    std::fs::write(&config, text).unwrap();
+    let (_service, url) = serve(&config, "127.0.0.1:0", None);
+    wait_until("both sources sending", Duration::from_secs(20), || {
+        let h: serde_json::Value = serde_json::from_str(&ctl(&url, &["status", "--json"])).unwrap();
+        h["status"] == "ok"
+    });
+    let id = ctl(&url, &["start"]).trim().to_string();
+    std::thread::sleep(Duration::from_secs(3));
+    let stopped = ctl(&url, &["stop", &id]);
+    assert!(stopped.contains("closed"), "{stopped}");
+    let out = dir.path().join("sessions").join(&id);
+    let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
+    assert!(frames.len() >= 250, "{} mocap frames in 3 s at 100 Hz", frames.len());
+    let numbers: Vec<u64> = frames.iter().map(|f| f.frame.0).collect();
+    assert!(numbers.windows(2).all(|w| w[1] == w[0] + 1), "a multicast mocap frame is missing");
+    let raw = StreamReader::<stretchcap_schemas::streams::RawDatagram>::open(&out).unwrap().read_all().unwrap();
+    let senders: std::collections::BTreeSet<String> = raw.into_iter().map(|d| d.source).collect();
+    assert_eq!(senders.len(), 1, "{senders:?}");
+    assert!(senders.iter().all(|s| s.ends_with(&format!(":{data}"))), "{senders:?}");
+}

@@ -140,6 +140,14 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
         if !(e.run_s > 0.0 && e.run_s.is_finite()) {
             return Err(value("emulators.run_s", "must be a positive number of seconds".into()));
         }
+        if let Some(m) = &e.mocap_multicast
+            && !m.parse::<std::net::SocketAddrV4>().is_ok_and(|a| a.ip().is_multicast())
+        {
+            return Err(value(
+                "emulators.mocap_multicast",
+                format!("{m:?} is not a multicast group and port like 239.255.42.99:1511"),
+            ));
+        }
         if !matches!(config.sources.board, Some(BoardSource::Serial { .. })) {
             return Err(value(
                 "emulators",

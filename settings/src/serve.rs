@@ -75,6 +75,10 @@ pub struct EmulatorsConfig {
     /// The mocap emulator's data port (it sends frames from here).
     #[serde(default = "default_mocap_data_port")]
     pub mocap_data_port: u16,
+    /// Multicast the mocap emulator's frames to this group and port, as Motive does by
+    /// default (e.g. `239.255.42.99:1511`); unset: unicast to each client.
+    #[serde(default)]
+    pub mocap_multicast: Option<String>,
     /// Faults of the emulated devices, as probabilities per serial byte or NatNet packet.
     #[serde(default)]
     pub faults: EmulatorFaults,
