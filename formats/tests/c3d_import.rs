@@ -81,9 +81,9 @@ fn our_export_reads_back_with_one_track_per_visible_run() {
     assert!(err.contains("x.c3d"), "{err}");
 }
 
-/// Block indices that point before the header or the parameters (found by the fuzzer: an
-/// index underflow panicked in c3dio) are errors naming the file, never a panic; the bytes
-/// reader and the file reader agree.
+/// Block indices that point before the header or the parameters (an index underflow
+/// panicked in c3dio) are errors naming the file, never a panic; the bytes reader and the
+/// file reader agree.
 #[test]
 fn a_header_pointing_at_impossible_blocks_is_an_error() {
     let good = std::fs::read(data("sample_16_basketball.c3d")).unwrap();
