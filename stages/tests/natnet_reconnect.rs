@@ -104,6 +104,10 @@ async fn a_silent_server_is_connected_again_once_per_silence_without_a_burst() {
             }
         }
     }
+    // A NAT_CONNECT answered in the loop's last moment is announced after it: let the client
+    // read that answer before it is stopped (CI once counted 4 connects and 3 announcements,
+    // the fourth answered at 11.0017 s).
+    tokio::time::sleep(Duration::from_millis(300)).await;
     let _ = stop_tx.send(true);
     client.await.unwrap().unwrap();
     let (datagrams, announced) = (*seen.datagrams.lock().unwrap(), *seen.announced.lock().unwrap());
