@@ -54,6 +54,8 @@ pub struct Recorder<R: StreamRecord> {
     meter_names: (String, String, String),
     /// Rows lost and not yet in a `drop` event, and when the last one was sent.
     unreported_lost: (u64, Option<stretchcap_schemas::HostTimeNs>),
+    /// Whether the stage's status shows a write error (cleared once a flush goes through).
+    showing_error: bool,
 }
 
 /// At most one `drop` event a second for rows lost to a failing disk, ns.
@@ -79,17 +81,20 @@ impl<R: StreamRecord> Recorder<R> {
         }
     }
 
-    fn report_error(&self, e: &SessionError) {
-        tracing::error!(stage = self.stage.name(), error = %e, "recorder write failed");
-        self.stage.emit(EventKind::Error, 1, e.to_string());
+    fn report_error(&mut self, e: &SessionError) {
         let why = e.to_string();
+        tracing::error!(stage = self.stage.name(), error = %why, "recorder write failed");
+        self.stage.emit(EventKind::Error, 1, why.clone());
         self.stage.registry().update(self.stage.name(), |s| s.write_error = Some(why));
+        self.showing_error = true;
     }
 
     /// Publishes the writer's counts: `STAGE.durable_rows` and `STAGE.pending_rows` (gauges:
     /// what a crash now would keep, and what it would lose), rows lost to a failing disk
     /// (the counter `STAGE.lost_rows`, and `drop` events), and the write error cleared once
-    /// a flush goes through.
+    /// a flush goes through. Called on every tick (half the flush interval) and whenever a
+    /// message flushed or lost rows, not on every message: the gauges are read by people and
+    /// scrapers, and the rows path stays free of a lock per batch.
     fn publish(&mut self, lost_before: u64) {
         let Some(w) = self.writer.as_ref() else { return };
         let stats = w.stats();
@@ -111,13 +116,18 @@ impl<R: StreamRecord> Recorder<R> {
                 self.unreported_lost = (0, Some(now));
             }
         }
-        if !failing {
+        if self.showing_error && !failing {
             self.stage.registry().update(name, |s| s.write_error = None);
+            self.showing_error = false;
         }
     }
 
     fn lost_rows(&self) -> u64 {
         self.writer.as_ref().map_or(0, |w| w.stats().lost_rows)
+    }
+
+    fn durable_rows(&self) -> u64 {
+        self.writer.as_ref().map_or(0, |w| w.stats().durable_rows)
     }
 }
 
@@ -169,6 +179,7 @@ impl<R: StreamRecord> Actor for Recorder<R> {
             ticker: Some(ticker),
             meter_names,
             unreported_lost: (0, None),
+            showing_error: false,
         })
     }
 
@@ -210,7 +221,7 @@ impl<R: StreamRecord> Message<Rows<R>> for Recorder<R> {
     async fn handle(&mut self, Rows(rows): Rows<R>, _ctx: &mut Context<Self, Self::Reply>) {
         let now = self.stage.events().clock().now();
         let n = rows.len();
-        let lost_before = self.lost_rows();
+        let (lost_before, durable_before) = (self.lost_rows(), self.durable_rows());
         let mut first_error = None;
         match self.writer() {
             // Every row is offered even after a failed flush: the writer keeps it (or counts
@@ -227,10 +238,13 @@ impl<R: StreamRecord> Message<Rows<R>> for Recorder<R> {
                 return;
             }
         }
+        let failed = first_error.is_some();
         if let Some(e) = first_error {
             self.report_error(&e);
         }
-        self.publish(lost_before);
+        if failed || self.lost_rows() != lost_before || self.durable_rows() != durable_before {
+            self.publish(lost_before);
+        }
     }
 }
 
@@ -242,8 +256,8 @@ impl<R: StreamRecord> Message<Tick> for Recorder<R> {
         let lost_before = self.lost_rows();
         match self.writer.as_mut().map(|w| w.tick(now)) {
             Some(Err(e)) => self.report_error(&e),
-            Some(Ok(Some(_))) => {}
-            _ => return,
+            Some(Ok(_)) => {}
+            None => return,
         }
         self.publish(lost_before);
     }

@@ -24,11 +24,12 @@ pub async fn attach_viewer(
     reconstruction: &mut LiveReconstruction,
     token: Option<std::sync::Arc<str>>,
 ) -> Result<ViewerServer, ViewerError> {
-    if !addr.ip().is_loopback() && token.is_none() {
-        return Err(ViewerError::Unprotected(addr));
-    }
     let scene = Scene::new(name, mesh, &reconstruction.model.marker_vertices, timeline);
     let (frames, _) = tokio::sync::broadcast::channel(PAGE_QUEUE);
+    // The server first: an address it refuses (no token off loopback, taken, no assets)
+    // fails before any stage is wired.
+    let meters = spawner.events().meters().clone();
+    let server = ViewerServer::start(addr, &default_assets_dir(), scene, frames.clone(), meters, token).await?;
     let stage = spawner
         .supervise::<ViewerStage>(
             "viewer",
@@ -41,8 +42,6 @@ pub async fn attach_viewer(
     w.latency.push(spawner.edge("reconstructor->viewer.latency", "viewer", &stage));
     reconstruction.cell_watchers.push(spawner.edge("board->viewer", "viewer", &stage));
     reconstruction.labeled_watchers.push(spawner.edge("labeler->viewer", "viewer", &stage));
-    let meters = spawner.events().meters().clone();
-    let server = ViewerServer::start(addr, &default_assets_dir(), scene, frames, meters, token).await?;
     tracing::info!("viewer at http://{}/", server.addr());
     Ok(server)
 }
