@@ -76,16 +76,22 @@ fn wait_until(what: &str, timeout: Duration, mut ok: impl FnMut() -> bool) {
     }
 }
 
+/// Waits until `ctl status` says both sources are sending: `ok`, exit 0.
+fn wait_for_sources(url: &str) {
+    wait_until("both sources sending", Duration::from_secs(20), || {
+        let o = Command::new(EXE).args(["ctl", "--server", url, "status", "--json"]).output().unwrap();
+        let h: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(o.status.success(), h["status"] == "ok", "ctl status exit {:?} for {}", o.status, h["status"]);
+        o.status.success()
+    });
+}
+
 #[test]
 fn serve_records_three_sessions_through_its_api_against_the_truth() {
     let dir = tempfile::tempdir().unwrap();
     let config = lab_config(dir.path(), free_port(), free_port());
     let (mut service, url) = serve(&config, "127.0.0.1:0", None);
-    wait_until("both sources sending", Duration::from_secs(20), || {
-        let h = ctl(&url, &["status", "--json"]);
-        let h: serde_json::Value = serde_json::from_str(&h).unwrap();
-        h["status"] == "ok"
-    });
+    wait_for_sources(&url);
     let mut ids = Vec::new();
     for (i, subject) in ["P1", "P2", "P3"].iter().enumerate() {
         let id = ctl(&url, &["start", "--subject", subject, "--notes", &format!("take {i}")]).trim().to_string();
@@ -237,6 +243,12 @@ fn serve_marks_a_source_that_cannot_start_failed_and_retries_it() {
     });
     let h = health();
     assert_eq!(h["status"], "degraded");
+    // Degraded in the status code too, and `ctl status` exits 6 after printing it.
+    let agent: ureq::Agent = ureq::Agent::config_builder().http_status_as_error(false).build().into();
+    assert_eq!(agent.get(format!("{url}/health")).call().unwrap().status(), 503);
+    let o = Command::new(EXE).args(["ctl", "--server", &url, "status"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(6), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("status     degraded"));
     let board = h["sources"]["board"]["failed"].as_str().unwrap();
     assert!(board.contains(missing.to_str().unwrap()), "{h}");
     let mocap = h["sources"]["mocap"]["failed"].as_str().unwrap();
@@ -278,10 +290,7 @@ fn a_killed_serve_recovers_its_session_on_restart_with_every_durable_row() {
     let dir = tempfile::tempdir().unwrap();
     let config = lab_config(dir.path(), free_port(), free_port());
     let (mut service, url) = serve(&config, "127.0.0.1:0", None);
-    wait_until("both sources sending", Duration::from_secs(20), || {
-        let h: serde_json::Value = serde_json::from_str(&ctl(&url, &["status", "--json"])).unwrap();
-        h["status"] == "ok"
-    });
+    wait_for_sources(&url);
     let id = ctl(&url, &["start", "--subject", "K"]).trim().to_string();
     std::thread::sleep(Duration::from_secs(4));
     let durable = durable_rows(&get(&format!("{url}/metrics")));
@@ -374,7 +383,7 @@ fn a_disk_that_fills_during_a_session_closes_it_with_every_accepted_row() {
     std::fs::write(&config, text).unwrap();
     let (_service, url) = serve(&config, "127.0.0.1:0", None);
     let health = || serde_json::from_str::<serde_json::Value>(&get(&format!("{url}/health"))).unwrap();
-    wait_until("both sources sending", Duration::from_secs(20), || health()["status"] == "ok");
+    wait_for_sources(&url);
     let id = ctl(&url, &["start"]).trim().to_string();
     std::thread::sleep(Duration::from_secs(2));
     let durable = durable_rows(&get(&format!("{url}/metrics")));
@@ -432,8 +441,9 @@ fn a_disk_that_fills_during_a_session_closes_it_with_every_accepted_row() {
         let s = summary.streams.iter().find(|s| &s.name == stream).unwrap();
         eprintln!("{stream}: {n} durable before the disk filled, {} in the closed session", s.rows);
         assert!(s.rows >= *n && s.open_wals == 0, "{stream}: {n} durable before, {s:?} after");
-        // Retries went into the same write-ahead log: one log, one segment.
-        assert_eq!(s.segments, 1, "{stream}: {s:?}");
+        // Retries went into the same write-ahead log: one log, one segment (a stream
+        // that had no row yet, e.g. clock estimates 2 s in, has none).
+        assert_eq!(s.segments, u64::from(s.rows > 0), "{stream}: {s:?}");
     }
     assert!(!out.join(stretchcap_sessions::BALLAST_FILE).exists());
     wait_until("sessions taken again", Duration::from_secs(10), || health()["write_failure"].is_null());
@@ -516,10 +526,7 @@ fn serve_records_a_multicasting_mocap() {
     text.push_str(&format!("mocap_multicast = \"239.255.42.99:{data}\"\n"));
     std::fs::write(&config, text).unwrap();
     let (_service, url) = serve(&config, "127.0.0.1:0", None);
-    wait_until("both sources sending", Duration::from_secs(20), || {
-        let h: serde_json::Value = serde_json::from_str(&ctl(&url, &["status", "--json"])).unwrap();
-        h["status"] == "ok"
-    });
+    wait_for_sources(&url);
     let id = ctl(&url, &["start"]).trim().to_string();
     std::thread::sleep(Duration::from_secs(3));
     let stopped = ctl(&url, &["stop", &id]);
