@@ -22,6 +22,17 @@ if ! python3 -c "import pyarrow" >/dev/null 2>&1; then
 fi
 python3 -c "import pyarrow; print('pyarrow', pyarrow.__version__)"
 
+# The Python package (python/: open_session, sessions, load_model) with DuckDB, as a lab
+# script would use it; the tests run it from the repo, so this is for the user's scripts.
+REPO="$(cd "$(dirname "$0")/.." && pwd)"
+pip_install() {
+  python3 -m pip install --quiet --disable-pip-version-check "$@" \
+    || python3 -m pip install --quiet --disable-pip-version-check --break-system-packages "$@"
+}
+python3 -c "import duckdb" >/dev/null 2>&1 || pip_install duckdb
+pip_install "$REPO/python"
+python3 -c "import duckdb, stretchcap; print('duckdb', duckdb.__version__, '+ stretchcap (python/)')"
+
 # three.js for the viewer, pinned by viewer/web/package-lock.json, served from
 # viewer/web/node_modules beside the viewer's page and script.
 VIEWER="$(cd "$(dirname "$0")/.." && pwd)/viewer/web"

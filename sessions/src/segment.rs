@@ -3,11 +3,12 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use arrow::datatypes::SchemaRef;
+use arrow::datatypes::{DataType, Field, SchemaRef};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 
 use crate::error::SessionError;
@@ -33,6 +34,7 @@ pub fn write_segment(
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::default()))
         .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
+        .set_key_value_metadata(Some(footer_metadata(schema)))
         .build();
     let mut writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
     let mut rows = 0u64;
@@ -48,6 +50,37 @@ pub fn write_segment(
         sync_dir(dir).map_err(SessionError::io(dir, "fsync of the stream directory"))?;
     }
     Ok(rows)
+}
+
+/// The footer's key-value entries beside `ARROW:schema`, for readers that do not decode
+/// the Arrow schema (DuckDB's `parquet_kv_metadata`, Spark): the schema's own metadata
+/// (`stretchcap.schema`, `.schema_version`, `.time_column`) and `stretchcap.unit.COLUMN`
+/// for every column with a unit, `COLUMN` its dotted path (`markers.x_mm`; a list's unit is
+/// its items').
+pub fn footer_metadata(schema: &SchemaRef) -> Vec<KeyValue> {
+    let mut kv: Vec<KeyValue> = schema.metadata().iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+    kv.sort_by(|a, b| a.key.cmp(&b.key));
+    for field in schema.fields() {
+        push_units(field, field.name(), &mut kv);
+    }
+    kv
+}
+
+fn push_units(field: &Field, path: &str, kv: &mut Vec<KeyValue>) {
+    if let Some(unit) = field.metadata().get(stretchcap_schemas::UNIT_KEY) {
+        kv.push(KeyValue::new(format!("stretchcap.unit.{path}"), unit.clone()));
+    }
+    match field.data_type() {
+        DataType::List(item) | DataType::LargeList(item) | DataType::FixedSizeList(item, _) => {
+            push_units(item, path, kv)
+        }
+        DataType::Struct(children) => {
+            for child in children {
+                push_units(child, &format!("{path}.{}", child.name()), kv);
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Opens a segment's footer (schema and metadata) without reading its data.

@@ -125,6 +125,37 @@ fn a_large_segment_is_written_in_bounded_row_groups_and_reads_back_in_order() {
 }
 
 #[test]
+fn a_segment_footer_names_its_schema_and_units_for_readers_without_arrow() {
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    let session = new_session(&dir, FlushPolicy::default());
+    let mut w = ok(session.writer::<MocapFrame>());
+    ok(w.append(frame(0), HostTimeNs(0)));
+    ok(w.close());
+    ok(session.close(serde_json::json!({"ok": true})));
+    drop(session);
+
+    let segments = ok(list_segments(&dir, MocapFrame::STREAM));
+    let file = ok(std::fs::File::open(&segments[0].path));
+    let reader = ok(parquet::file::reader::SerializedFileReader::new(file));
+    let kv: std::collections::BTreeMap<String, String> = parquet::file::reader::FileReader::metadata(&reader)
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .map(|e| (e.key.clone(), e.value.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(kv.get("stretchcap.schema").map(String::as_str), Some("mocap_frames"));
+    assert_eq!(kv.get("stretchcap.schema_version"), Some(&MocapFrame::VERSION.to_string()));
+    assert_eq!(kv.get("stretchcap.time_column").map(String::as_str), Some("host_time_ns"));
+    assert_eq!(kv.get("stretchcap.unit.host_time_ns").map(String::as_str), Some("ns"));
+    assert_eq!(kv.get("stretchcap.unit.mocap_time_s").map(String::as_str), Some("s"));
+    assert_eq!(kv.get("stretchcap.unit.markers.x_mm").map(String::as_str), Some("mm"));
+    assert!(kv.contains_key("ARROW:schema"), "the Arrow schema is kept: {:?}", kv.keys());
+    assert!(!kv.contains_key("stretchcap.unit.frame"), "a unitless column has no unit entry");
+}
+
+#[test]
 fn flush_by_rows_and_by_interval() {
     let tmp = ok(tempfile::tempdir());
     let session = new_session(

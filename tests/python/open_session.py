@@ -1,0 +1,36 @@
+"""Reads a session with the stretchcap Python package (python/, on PYTHONPATH) and prints
+one JSON object: rows per stream (WAL rows included), the torn WAL tails met, and checks of
+what a lab script relies on (units as field metadata, a wall_time column, the session id).
+
+Usage: python3 open_session.py SESSION_DIR
+"""
+
+import json
+import sys
+
+import pyarrow.compute as pc
+
+import stretchcap
+
+
+def main() -> int:
+    s = stretchcap.open_session(sys.argv[1])
+    rows = {}
+    for name in s.streams:
+        t = s.table(name)
+        rows[name] = t.num_rows
+        if t.num_rows == 0:
+            continue
+        time = t.schema.metadata[b"stretchcap.time_column"].decode()
+        assert t.schema.field(time).metadata[b"unit"] == b"ns", (name, t.schema.field(time))
+        assert t.schema.metadata[b"stretchcap.session_id"].decode() == s.id
+        assert pc.all(pc.equal(t["session_id"], s.id)).as_py()
+        wall = pc.cast(t["wall_time"], "int64")
+        host = pc.cast(t[time], "int64")
+        assert pc.all(pc.equal(pc.subtract(wall, host), s.wall_origin_ns)).as_py(), name
+    print(json.dumps({"session_id": s.id, "state": s.state, "rows": rows, "torn_tails": s.torn_tails}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
