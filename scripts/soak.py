@@ -30,6 +30,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
 import urllib.request
 
 import pyarrow.parquet as pq
@@ -46,8 +47,14 @@ def free_port():
 
 
 def get(url, path):
-    with urllib.request.urlopen(url + path, timeout=30) as r:
-        return r.read().decode()
+    try:
+        with urllib.request.urlopen(url + path, timeout=30) as r:
+            return r.read().decode()
+    except urllib.error.HTTPError as e:
+        # /health answers 503 with the same document when degraded.
+        if e.code == 503 and path == "/health":
+            return e.read().decode()
+        raise
 
 
 def post(url, path, body=None):

@@ -2,6 +2,7 @@
 
 mod bench;
 mod commands;
+mod exit;
 mod layout;
 mod progress;
 mod sim;
@@ -114,7 +115,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
+            exit::code_of(&e).into()
         }
     }
 }

@@ -86,8 +86,23 @@ fn config_check_accepts_the_examples_and_points_at_errors() -> Result<(), Box<dy
 #[test]
 fn inspect_of_a_missing_session_names_it() {
     let out = stretchcap(&["inspect", "/nonexistent/session"]);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(3), "not found");
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/session"));
+}
+
+/// The README's exit codes: usage 2, not found 3, unreachable 5, failed 1.
+#[test]
+fn exit_codes_say_why_a_command_failed() {
+    assert_eq!(stretchcap(&["inspekt"]).status.code(), Some(2), "usage");
+    assert_eq!(stretchcap(&["train", "--epochs", "many", "S"]).status.code(), Some(2), "usage");
+    let closed = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let out = stretchcap(&["ctl", "--server", &format!("http://{closed}"), "status"]);
+    assert_eq!(out.status.code(), Some(5), "unreachable: {}", String::from_utf8_lossy(&out.stderr));
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[session]\nname = 5\n").unwrap();
+    let out = stretchcap(&["config", "check", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "failed: {}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]

@@ -82,8 +82,12 @@ async fn require_token(State(state): State<ApiState>, req: Request, next: Next) 
     next.run(req).await
 }
 
-async fn get_health(State(s): State<ApiState>) -> Json<serde_json::Value> {
-    Json(health(&snapshot(&s.service), s.mocap))
+/// `200` when `ok`, `503` when degraded (the same document): a load balancer, a systemd
+/// watchdog or `curl -f` reads the state from the status code alone.
+async fn get_health(State(s): State<ApiState>) -> (StatusCode, Json<serde_json::Value>) {
+    let h = health(&snapshot(&s.service), s.mocap);
+    let code = if h["status"] == "ok" { StatusCode::OK } else { StatusCode::SERVICE_UNAVAILABLE };
+    (code, Json(h))
 }
 
 async fn get_metrics(State(s): State<ApiState>) -> impl IntoResponse {

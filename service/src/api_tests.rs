@@ -131,8 +131,10 @@ async fn a_token_is_compared_and_required() {
         assert_eq!(status, StatusCode::UNAUTHORIZED, "{auth:?}");
         assert!(json(&body)["error"].as_str().unwrap().contains("bearer token"));
     }
-    let (status, _) = call(&app, "GET", "/health", &[("authorization", "Bearer tok-123")], Vec::new()).await;
-    assert_eq!(status, StatusCode::OK);
+    let (status, body) = call(&app, "GET", "/health", &[("authorization", "Bearer tok-123")], Vec::new()).await;
+    // No source has sent anything here: degraded, and said so by the status code too.
+    assert_eq!(json(&body)["status"], "degraded");
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
 }
 
 /// A random request: mostly near the real routes, with broken paths, headers and bodies.
@@ -216,8 +218,10 @@ async fn malformed_requests_get_a_clear_4xx_and_never_break_the_service() {
         let Ok(uri) = path.parse::<axum::http::Uri>() else { continue };
         let (status, bytes) = call(&app, &method, &uri.to_string(), &h, body.clone()).await;
         *seen.entry(status.as_u16()).or_insert(0) += 1;
+        // 503 from /health is its answer "degraded" (no source sends here), not a failure.
+        let degraded_health = status == StatusCode::SERVICE_UNAVAILABLE && uri.path() == "/health";
         assert!(
-            !status.is_server_error(),
+            !status.is_server_error() || degraded_health,
             "{method} {path} {headers:?} {:?}: {status}",
             String::from_utf8_lossy(&body)
         );
@@ -259,8 +263,9 @@ async fn at_the_disk_reserve_the_session_is_closed_and_new_ones_refused() {
     let (status, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
     assert_eq!(status.as_u16(), 507);
     assert!(json(&body)["error"].as_str().unwrap().contains("reserve"), "{}", String::from_utf8_lossy(&body));
-    let (_, body) = call(&app, "GET", "/health", &[], Vec::new()).await;
+    let (status, body) = call(&app, "GET", "/health", &[], Vec::new()).await;
     assert!(json(&body)["refusing_sessions"].as_str().is_some());
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
     let (_, body) = call(&app, "GET", "/metrics", &[], Vec::new()).await;
     let text = String::from_utf8(body).unwrap();
     assert!(text.contains("stretchcap_refusing_sessions 1\n"), "{text}");

@@ -1,11 +1,14 @@
 //! `stretchcap ctl [--server URL] start|stop|list|status|annotate`: the command-line client
 //! of `stretchcap serve`'s control API. The token comes from `--token` or
-//! `STRETCHCAP_TOKEN`.
+//! `STRETCHCAP_TOKEN`. Exit codes (README): 3 for an unknown session, 4 for a refusal,
+//! 5 when the service cannot be reached, 6 from `status` when it is degraded.
 
 use std::time::Duration;
 
 use anyhow::{Context, bail};
 use serde_json::Value;
+
+use crate::exit::{Exit, coded};
 
 /// Arguments of `ctl`.
 #[derive(clap::Args, Debug)]
@@ -78,7 +81,19 @@ struct Client {
 }
 
 impl Client {
+    /// The reply to `method path` if it is a success (2xx); otherwise an error whose exit
+    /// code says why (`crate::exit`).
     fn call(&self, method: &str, path: &str, body: Option<Value>) -> anyhow::Result<Value> {
+        let (status, value) = self.send(method, path, body)?;
+        if !status.is_success() {
+            return Err(refused(method, path, status, &value));
+        }
+        Ok(value)
+    }
+
+    /// The status and JSON body of `method path`, whatever the status; a service that
+    /// cannot be reached is an `Unreachable` error.
+    fn send(&self, method: &str, path: &str, body: Option<Value>) -> anyhow::Result<(ureq::http::StatusCode, Value)> {
         let url = format!("{}{path}", self.server.trim_end_matches('/'));
         let auth = self.token.as_ref().map(|t| format!("Bearer {t}"));
         let result = match method {
@@ -102,16 +117,25 @@ impl Client {
             }
             other => bail!("unsupported method {other}"),
         };
-        let mut resp = result.with_context(|| format!("{method} {url}: is `stretchcap serve` running there?"))?;
+        let mut resp = result.map_err(|e| {
+            coded(Exit::Unreachable, format!("{method} {url}: {e}: is `stretchcap serve` running there?"))
+        })?;
         let status = resp.status();
         let text = resp.body_mut().read_to_string().with_context(|| format!("{method} {url}: reading the reply"))?;
         let value: Value = serde_json::from_str(&text).unwrap_or(Value::String(text));
-        if !status.is_success() {
-            let msg = value["error"].as_str().map_or_else(|| value.to_string(), str::to_string);
-            bail!("{method} {path}: {status}: {msg}");
-        }
-        Ok(value)
+        Ok((status, value))
     }
+}
+
+/// The error for a reply that is not a success, with the exit code its status means.
+fn refused(method: &str, path: &str, status: ureq::http::StatusCode, reply: &Value) -> anyhow::Error {
+    let msg = reply["error"].as_str().map_or_else(|| reply.to_string(), str::to_string);
+    let exit = match status.as_u16() {
+        404 => Exit::NotFound,
+        400..=499 | 507 => Exit::Refused,
+        _ => Exit::Failed,
+    };
+    coded(exit, format!("{method} {path}: {status}: {msg}"))
 }
 
 fn annotations(n: NoteArgs) -> serde_json::Map<String, Value> {
@@ -186,7 +210,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
         CtlCommand::Status { json } => {
-            let h = client.call("GET", "/health", None)?;
+            // 503 is the service saying it is degraded: print the document, then exit 6.
+            let (code, h) = client.send("GET", "/health", None)?;
+            if code != 200 && code != 503 {
+                return Err(refused("GET", "/health", code, &h));
+            }
             if json {
                 outln!(out, "{}", serde_json::to_string_pretty(&h)?);
             } else {
@@ -204,6 +232,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 }
                 let off = |src: &str| h["sync_offset_ms"][src].as_f64().map_or("-".into(), |o| format!("{o:.3} ms"));
                 outln!(out, "offsets    board {} mocap {}", off("board"), off("mocap"));
+            }
+            if h["status"] != "ok" {
+                print_quietly(&out)?;
+                return Err(coded(Exit::Degraded, "the service is degraded (see above)"));
             }
         }
     }
