@@ -9,6 +9,12 @@
 #   scripts/fuzz.sh run RUNS [TARGET...]  each target (default: all) for RUNS executions,
 #                                         growing fuzz/corpus/TARGET; prints one JSON line
 #                                         per target with its executions, coverage and time
+#
+# Long runs build without AddressSanitizer and with debug assertions (target/long): every
+# parser and the vendored c3dio are safe Rust (no `unsafe`), so what a fuzzer can find there
+# is a panic, an overflow or a hang, and debug assertions turn silent integer overflow into a
+# finding; ASan's 7x slowdown (layout: 313 against 2,084 executions a second) buys nothing
+# there. The smoke run keeps ASan for the unsafe code in dependencies.
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 TARGETS=(board_protocol natnet c3d_import motive_csv session_config layout obj handles_csv api_body)
@@ -17,9 +23,9 @@ if ! rustup toolchain list | grep -q '^nightly'; then
   echo "fuzz: no nightly toolchain here; cargo fuzz needs it (rustup toolchain install nightly)" >&2
   exit 1
 fi
-cargo +nightly fuzz build --release >/dev/null
 case "$mode" in
   smoke)
+    cargo +nightly fuzz build --release >/dev/null
     secs="${2:-5}"
     scratch="$(mktemp -d)"
     trap 'rm -rf "$scratch"' EXIT
@@ -35,10 +41,12 @@ case "$mode" in
     runs="${2:?RUNS}"
     shift 2
     [ $# -gt 0 ] && TARGETS=("$@")
+    long=(--release --sanitizer none --debug-assertions --target-dir target/long)
+    cargo +nightly fuzz build "${long[@]}" >/dev/null
     mkdir -p logs
     for t in "${TARGETS[@]}"; do
       start=$(date +%s)
-      cargo +nightly fuzz run --release "$t" "corpus/$t" -- \
+      cargo +nightly fuzz run "${long[@]}" "$t" "corpus/$t" -- \
         -runs="$runs" -max_len=65536 -print_final_stats=1 2>"logs/$t.log" \
         || { tail -40 "logs/$t.log" >&2; echo "fuzz: $t found a crash (logs/$t.log)" >&2; exit 1; }
       secs=$(( $(date +%s) - start ))
