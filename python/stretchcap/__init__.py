@@ -5,4 +5,13 @@ PyTorch are optional)."""
 from .catalog import session_rows, sessions
 from .session import Session, SessionError, open_session
 
-__all__ = ["Session", "SessionError", "open_session", "session_rows", "sessions"]
+
+def load_model(path):
+    """Reads a model directory: see ``stretchcap.model.Model`` (needs numpy and
+    safetensors; PyTorch only for ``.module``)."""
+    from .model import load_model as load
+
+    return load(path)
+
+
+__all__ = ["Session", "SessionError", "load_model", "open_session", "session_rows", "sessions"]
