@@ -208,3 +208,18 @@ fn udp_faults_are_absorbed_and_counted() {
     let good = synced.iter().filter(|f| f.quality == SyncQuality::Good).count();
     assert!(good * 2 > synced.len(), "{good} of {} rounds good", synced.len());
 }
+
+/// With stderr not a terminal (CI, a job runner, a log file), a long command still says
+/// what it is doing: plain lines, not bars drawn into nothing.
+#[test]
+fn a_plain_stderr_gets_progress_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o =
+        stretchcap(&["simulate", "--scenario", "wrist", "--duration", "5", "--no-c3d", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert!(lines.iter().any(|l| l.starts_with("1000/1000 simulating wrist")), "{stderr:?}");
+    assert!(!stderr.contains('\r') && !stderr.contains('\u{1b}'), "terminal drawing on a plain stderr: {stderr:?}");
+}
