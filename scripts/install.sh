@@ -22,14 +22,17 @@ if ! python3 -c "import pyarrow" >/dev/null 2>&1; then
 fi
 python3 -c "import pyarrow; print('pyarrow', pyarrow.__version__)"
 
-# The Python package (python/: open_session, sessions, load_model) with DuckDB, as a lab
-# script would use it; the tests run it from the repo, so this is for the user's scripts.
+# The Python package (python/: open_session, sessions, load_model; it brings numpy and
+# safetensors) with DuckDB, as a lab script would use it. The tests run the package from
+# the repo (PYTHONPATH), so the install is for the user's scripts and the dependencies.
 REPO="$(cd "$(dirname "$0")/.." && pwd)"
 pip_install() {
   python3 -m pip install --quiet --disable-pip-version-check "$@" \
     || python3 -m pip install --quiet --disable-pip-version-check --break-system-packages "$@"
 }
 python3 -c "import duckdb" >/dev/null 2>&1 || pip_install duckdb
+# pyxdf: the export test reads XDF files as labs do.
+python3 -c "import pyxdf" >/dev/null 2>&1 || pip_install pyxdf
 pip_install "$REPO/python"
 python3 -c "import duckdb, stretchcap; print('duckdb', duckdb.__version__, '+ stretchcap (python/)')"
 

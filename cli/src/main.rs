@@ -69,6 +69,9 @@ enum Command {
     /// Import data captured elsewhere (C3D, Motive CSV) as a session.
     #[command(subcommand)]
     Import(commands::import::ImportCommand),
+    /// Export a session for other tools (XDF, Lab Streaming Layer's format).
+    #[command(subcommand)]
+    Export(commands::export::ExportCommand),
     /// Mocap systems: `mocap discover` lists the NatNet servers on the network.
     #[command(subcommand)]
     Mocap(commands::mocap::MocapCommand),
@@ -109,6 +112,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(args) => commands::demo::run(args),
         Command::Live(args) => commands::record::run_live(args),
         Command::Import(cmd) => commands::import::run(cmd),
+        Command::Export(cmd) => commands::export::run(cmd),
         Command::Bench(cmd) => bench::run(cmd),
     };
     match result {

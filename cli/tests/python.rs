@@ -55,3 +55,44 @@ fn load_model_in_python_reproduces_the_rust_models_predictions() {
         }
     }
 }
+
+/// `export xdf` as labs read XDF: pyxdf, with its default clock synchronization and
+/// dejittering, gets every sample and timestamp of the cell, synchronized and mocap streams.
+#[test]
+fn pyxdf_reads_an_exported_session_with_identical_samples_and_times() {
+    let tmp = tempfile::tempdir().unwrap();
+    let take = tmp.path().join("take");
+    let xdf = tmp.path().join("take.xdf");
+    ok(&stretchcap(&[
+        "simulate",
+        "--scenario",
+        "wrist",
+        "--duration",
+        "10",
+        "--no-c3d",
+        "--quiet",
+        "--out",
+        take.to_str().unwrap(),
+    ]));
+    let o = stretchcap(&["export", "xdf", take.to_str().unwrap(), "--out", xdf.to_str().unwrap(), "--json"]);
+    ok(&o);
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let out = Command::new("python3")
+        .arg(format!("{repo}/tests/python/xdf_roundtrip.py"))
+        .args([&take, &xdf])
+        .env("PYTHONPATH", format!("{repo}/python"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run python3 ({e}); run scripts/install.sh"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "xdf_roundtrip.py failed (run scripts/install.sh for pyxdf):\n{stderr}");
+    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    eprintln!("{read}");
+    for s in summary["streams"].as_array().unwrap() {
+        let name = s["name"].as_str().unwrap();
+        assert!(s["samples"].as_u64().unwrap() > 50, "{s}");
+        assert_eq!(read[name]["samples"], s["samples"], "{name}");
+        assert_eq!(read[name]["channels"], s["channels"], "{name}");
+    }
+    assert_eq!(read["cell_frames"]["units"], serde_json::json!(["pF"]));
+}

@@ -129,8 +129,8 @@ class Session:
         """Every row of ``stream`` in order: its segments, then rows still in WALs.
 
         Columns keep their units as field metadata (``b"unit"``). With ``wall_time``, a
-        ``wall_time`` column (timestamp, ns, UTC) from the session's wall-clock anchor and
-        the stream's time column; with ``session_id``, a ``session_id`` column. The table's
+        ``wall_time`` column (timestamp, µs, UTC) from the session's wall-clock anchor and
+        the stream's time column (which keeps nanoseconds); with ``session_id``, a ``session_id`` column. The table's
         schema metadata carries ``stretchcap.session_id``."""
         if stream not in self.streams:
             raise SessionError(f"{self.path}: no stream {stream!r} (streams: {', '.join(self.streams)})")
@@ -141,9 +141,12 @@ class Session:
         table = table.replace_schema_metadata({**(schema.metadata or {}), SESSION_ID_KEY: self.id.encode()})
         time = _time_column(schema)
         if wall_time and time and time in table.column_names and "wall_time" not in table.column_names:
+            # Microseconds: Python's datetime holds no finer, and to_pylist() of nanosecond
+            # timestamps fails without pandas; the time column keeps the nanoseconds.
             ns = pc.add(pc.cast(table[time], pa.int64()), pa.scalar(self.wall_origin_ns, pa.int64()))
-            wall = pc.cast(ns, pa.timestamp("ns", tz="UTC"))
-            table = table.append_column(pa.field("wall_time", wall.type, metadata={b"unit": b"ns"}), wall)
+            us = pc.divide(ns, pa.scalar(1000, pa.int64()))
+            wall = pc.cast(us, pa.timestamp("us", tz="UTC"))
+            table = table.append_column(pa.field("wall_time", wall.type, metadata={b"unit": b"us"}), wall)
         if session_id:
             ids = pa.array([self.id] * table.num_rows, pa.string())
             table = table.append_column("session_id", ids)

@@ -25,9 +25,10 @@ def main() -> int:
         assert t.schema.field(time).metadata[b"unit"] == b"ns", (name, t.schema.field(time))
         assert t.schema.metadata[b"stretchcap.session_id"].decode() == s.id
         assert pc.all(pc.equal(t["session_id"], s.id)).as_py()
-        wall = pc.cast(t["wall_time"], "int64")
-        host = pc.cast(t[time], "int64")
-        assert pc.all(pc.equal(pc.subtract(wall, host), s.wall_origin_ns)).as_py(), name
+        wall_us = pc.cast(t["wall_time"], "int64").to_pylist()
+        host_ns = t[time].to_pylist()
+        assert all(w == (s.wall_origin_ns + h) // 1000 for w, h in zip(wall_us, host_ns)), name
+        t.slice(0, 3).to_pylist()  # plain Python rows, wall_time as datetime
     print(json.dumps({"session_id": s.id, "state": s.state, "rows": rows, "torn_tails": s.torn_tails}))
     return 0
 

@@ -4,6 +4,7 @@
 //! nothing here builds or parses an argument vector.
 //!
 //! * [`simulate`], [`record`] (live capture), [`replay`], [`import`]: sessions in;
+//!   [`export`]: sessions out to other tools (XDF);
 //! * [`label`] (with [`label_report`]), [`train`], [`eval`]: the labeler, trainer and
 //!   evaluation over sessions;
 //! * [`demo`] (with [`demo_take`], [`demo_report`]), [`study`] (over [`pipeline`]);
@@ -16,6 +17,7 @@ pub mod demo_report;
 pub mod demo_take;
 pub mod discover;
 pub mod eval;
+pub mod export;
 pub mod import;
 pub mod label;
 pub mod label_report;

@@ -5,6 +5,7 @@ pub mod config;
 pub mod ctl;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod import;
 pub mod inspect;
 pub mod label;
