@@ -55,11 +55,11 @@ enum Command {
     /// Simulate a complete session (raw streams and truth) as fast as the machine allows.
     Simulate(stretchcap_workflows::simulate::SimulateSpec),
     /// Record a session live: the board on its serial port, the mocap over NatNet.
-    Record(stretchcap_workflows::record::RecordSpec),
+    Record(commands::record::RecordArgs),
     /// The whole job on simulated hardware: record, label, train, reconstruct live, score.
-    Demo(stretchcap_workflows::demo::DemoSpec),
+    Demo(commands::demo::Args),
     /// Reconstruct the sensor live from the board alone with a trained model (no mocap).
-    Live(stretchcap_workflows::record::LiveSpec),
+    Live(commands::record::LiveArgs),
     /// The long-running lab capture service: sources kept warm, sessions on command.
     Serve(commands::serve::Args),
     /// Control a running `serve`: start, stop, annotate, list sessions, status.

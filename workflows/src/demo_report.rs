@@ -10,7 +10,7 @@ use stretchcap_schemas::streams::ReconstructionLatency;
 use crate::quantile::quantile;
 
 /// One model's line.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize)]
 pub struct ReportRow {
     /// `mlp`, `linear` or `svr`.
     pub model: String,
@@ -25,7 +25,7 @@ pub struct ReportRow {
 }
 
 /// The live reconstruction's timing (cells in → mesh out), ms.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, serde::Serialize)]
 pub struct Latency {
     /// Rounds reconstructed.
     pub rounds: usize,
@@ -65,7 +65,7 @@ impl Latency {
 }
 
 /// Everything the demo reports.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize)]
 pub struct Report {
     /// Scenario name.
     pub scenario: String,

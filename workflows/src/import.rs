@@ -148,7 +148,7 @@ fn break_take(frames: &[MocapFrame], rate_hz: f64, params: &BreakParams, seed: u
 }
 
 /// What an import made.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Imported {
     /// Deviations from the format the file has and the import tolerated.
     pub warnings: Vec<String>,

@@ -45,7 +45,7 @@ fn read_handles(path: &std::path::Path, vertices: usize) -> crate::Result<Vec<Ha
 }
 
 /// A deformed mesh, written.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize)]
 pub struct Deformed {
     /// Its vertices.
     pub vertices: usize,

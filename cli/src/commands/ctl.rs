@@ -47,11 +47,17 @@ pub enum CtlCommand {
         name: Option<String>,
         #[command(flatten)]
         notes: NoteArgs,
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
     },
     /// Stop the session being recorded (or check that it is ID); prints its rows.
     Stop {
         /// The session expected to be recording.
         id: Option<String>,
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
     },
     /// Annotate a session (`current`: the one being recorded).
     Annotate {
@@ -59,6 +65,9 @@ pub enum CtlCommand {
         id: String,
         #[command(flatten)]
         notes: NoteArgs,
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
     },
     /// The sessions: id, state and rows.
     List {
@@ -167,31 +176,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let client = Client { agent: config.into(), server: args.server, token: args.token };
     let mut out = String::new();
     match args.command {
-        CtlCommand::Start { name, notes } => {
+        CtlCommand::Start { name, notes, json } => {
             let mut body = annotations(notes);
             if let Some(n) = name {
                 body.insert("name".into(), Value::String(n));
             }
             let s = client.call("POST", "/sessions", Some(Value::Object(body)))?;
-            outln!(out, "{}", s["id"].as_str().unwrap_or_default());
+            if json {
+                outln!(out, "{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                outln!(out, "{}", s["id"].as_str().unwrap_or_default());
+            }
         }
-        CtlCommand::Stop { id } => {
+        CtlCommand::Stop { id, json } => {
             let path = format!("/sessions/{}/stop", id.as_deref().unwrap_or("current"));
             let s = client.call("POST", &path, None)?;
-            outln!(
-                out,
-                "{}\t{}\t{} rows",
-                s["id"].as_str().unwrap_or_default(),
-                s["state"].as_str().unwrap_or_default(),
-                rows_total(&s)
-            );
+            if json {
+                outln!(out, "{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                outln!(
+                    out,
+                    "{}\t{}\t{} rows",
+                    s["id"].as_str().unwrap_or_default(),
+                    s["state"].as_str().unwrap_or_default(),
+                    rows_total(&s)
+                );
+            }
         }
-        CtlCommand::Annotate { id, notes } => {
+        CtlCommand::Annotate { id, notes, json } => {
             let body = annotations(notes);
             if body.is_empty() {
                 bail!("annotate: give --subject, --photo or --notes");
             }
-            client.call("PATCH", &format!("/sessions/{id}/annotations"), Some(Value::Object(body)))?;
+            let s = client.call("PATCH", &format!("/sessions/{id}/annotations"), Some(Value::Object(body)))?;
+            if json {
+                outln!(out, "{}", serde_json::to_string_pretty(&s)?);
+            }
         }
         CtlCommand::List { json } => {
             let list = client.call("GET", "/sessions", None)?;

@@ -2,10 +2,32 @@
 
 use stretchcap_workflows::record::{LiveSpec, RecordSpec, capture};
 
+use super::stdout::{JsonFlag, emit_json};
 use crate::progress::Bars;
 
-fn print_summary(dir: &std::path::Path) -> anyhow::Result<()> {
+/// `record`'s arguments: the workflow's, and how to print.
+#[derive(clap::Args, Debug)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    spec: RecordSpec,
+    #[command(flatten)]
+    json: JsonFlag,
+}
+
+/// `live`'s arguments: the workflow's, and how to print.
+#[derive(clap::Args, Debug)]
+pub struct LiveArgs {
+    #[command(flatten)]
+    spec: LiveSpec,
+    #[command(flatten)]
+    json: JsonFlag,
+}
+
+fn print_summary(dir: &std::path::Path, json: JsonFlag) -> anyhow::Result<()> {
     let summary = stretchcap_sessions::inspect(dir)?;
+    if json.json {
+        return emit_json(&summary);
+    }
     println!("{}", dir.display());
     for s in &summary.streams {
         println!("  {:<20} {:>9} rows", s.name, s.rows);
@@ -14,19 +36,19 @@ fn print_summary(dir: &std::path::Path) -> anyhow::Result<()> {
 }
 
 /// Runs `record`.
-pub fn run(args: RecordSpec) -> anyhow::Result<()> {
+pub fn run(RecordArgs { spec: args, json }: RecordArgs) -> anyhow::Result<()> {
     let dir = capture(&args, true, &Bars::new(args.quiet))?;
-    if !args.quiet {
-        print_summary(&dir)?;
+    if !args.quiet || json.json {
+        print_summary(&dir, json)?;
     }
     Ok(())
 }
 
 /// Runs `live`: `record` with the model and without the mocap.
-pub fn run_live(args: LiveSpec) -> anyhow::Result<()> {
+pub fn run_live(LiveArgs { spec: args, json }: LiveArgs) -> anyhow::Result<()> {
     let dir = capture(&args.as_record(), false, &Bars::new(args.quiet))?;
-    if !args.quiet {
-        print_summary(&dir)?;
+    if !args.quiet || json.json {
+        print_summary(&dir, json)?;
     }
     Ok(())
 }

@@ -12,3 +12,16 @@ pub fn emit(text: &str) -> anyhow::Result<()> {
         other => Ok(other?),
     }
 }
+
+/// `--json`: print exactly one JSON document on stdout instead of the text.
+#[derive(clap::Args, Debug, Clone, Copy, Default)]
+pub struct JsonFlag {
+    /// Print the result as one JSON document on stdout (nothing else goes to stdout).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Writes `value` as pretty JSON and a newline.
+pub fn emit_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
+    emit(&format!("{}\n", serde_json::to_string_pretty(value)?))
+}

@@ -1,0 +1,45 @@
+//! Every command that reports something has `--json`, which prints exactly one JSON
+//! document on stdout: a script parses it whole (serde_json refuses trailing text).
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::path::Path;
+use std::process::Command;
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_stretchcap")).args(args).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!("{args:?}: stdout is not one JSON document ({e}):\n{}", String::from_utf8_lossy(&o.stdout))
+    })
+}
+
+#[test]
+fn every_reporting_command_prints_one_json_document() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = |name: &str| tmp.path().join(name).to_str().unwrap().to_string();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let r = |rel: &str| repo.join(rel).to_str().unwrap().to_string();
+    let take = p("take");
+
+    let v = json(&["simulate", "--scenario", "wrist", "--duration", "30", "--no-c3d", "--json", "--out", &take]);
+    assert!(v.is_object());
+    json(&["label", &take, "--fill", "--json"]);
+    json(&["train", &take, "--model", "linear", "--json", "--out", &p("m")]);
+    json(&["eval", &p("m"), "--session", &take, "--json"]);
+    json(&["replay", &take, "--out", &p("replayed"), "--json"]);
+    json(&["export", "xdf", &take, "--out", &p("take.xdf"), "--json"]);
+    let v = json(&["inspect", &take, "--json"]);
+    assert!(v["streams"].is_array());
+    let v = json(&["config", "check", &r("config/sessions/example.toml"), "--json"]);
+    assert_eq!(v["ok"], true);
+    json(&["layout", "check", &r("config/sensors/prototype-92.toml"), "--json"]);
+    json(&["template", "layout", &r("config/sensors/prototype-92.toml"), "--out", &p("t.csv"), "--json"]);
+    let v =
+        json(&["import", "mocap", &r("formats/tests/data/sample_01_Eb015pr.c3d"), "--out", &p("imported"), "--json"]);
+    assert!(v["import"]["frames"].as_u64().unwrap() > 0, "{v}");
+    std::fs::write(p("sq.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n").unwrap();
+    std::fs::write(p("h.csv"), "vertex,x,y,z\n0,0,0,0\n2,1,1,0.5\n").unwrap();
+    let v = json(&["mesh", "deform", "--mesh", &p("sq.obj"), "--handles", &p("h.csv"), "--out", &p("d.obj"), "--json"]);
+    assert_eq!(v["result"]["vertices"], 4);
+}
