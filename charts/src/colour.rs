@@ -28,6 +28,18 @@ pub fn palette(i: usize) -> Rgb {
     PALETTE[i % PALETTE.len()]
 }
 
+/// Blue (compressed) through white (rest) to red (stretched) for an area ratio: saturated
+/// at a ratio of 2^±0.8 (0.57 and 1.74).
+pub fn stretch_colour(ratio: f64) -> Rgb {
+    let u = (ratio.max(1e-6).log2() / 0.8).clamp(-1.0, 1.0);
+    let (r, g, b) = if u >= 0.0 {
+        (255.0, 255.0 * (1.0 - u), 255.0 * (1.0 - u))
+    } else {
+        (255.0 * (1.0 + u), 255.0 * (1.0 + u), 255.0)
+    };
+    Rgb(r.round() as u8, g.round() as u8, b.round() as u8)
+}
+
 /// Line `i` of many, spread around the hue wheel (47° apart) at 60 % saturation.
 pub fn hue(i: usize) -> HSLColor {
     HSLColor(((i * 47) % 360) as f64 / 360.0, 0.6, 0.45)

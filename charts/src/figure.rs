@@ -14,6 +14,8 @@ pub struct MeshPicture {
     pub fills: Vec<Rgb>,
     /// Points drawn over the mesh (markers).
     pub dots: Vec<(f64, f64)>,
+    /// A second set of points, drawn as rings (e.g. predicted markers beside measured dots).
+    pub rings: Vec<(f64, f64)>,
     /// The line under the mesh.
     pub caption: String,
 }
@@ -44,6 +46,23 @@ pub fn scenario_figure(
     Ok(svg)
 }
 
+/// Meshes side by side, 560 x 480 each, under `title`: each panel fits its own triangles,
+/// dots and rings, with its caption beneath.
+pub fn surface_panels(title: &str, panels: &[MeshPicture]) -> Result<String, crate::ChartError> {
+    let mut svg = String::new();
+    {
+        let width = 560 * panels.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (width, 480)).into_drawing_area();
+        root.fill(&WHITE).of(title)?;
+        root.draw(&Text::new(title.to_string(), (10, 8), ("sans-serif", 15).into_font())).of(title)?;
+        for (i, p) in panels.iter().enumerate() {
+            draw_mesh(&root, p, [10.0 + 560.0 * i as f64, 35.0, 540.0, 435.0]).of(title)?;
+        }
+        root.present().of(title)?;
+    }
+    Ok(svg)
+}
+
 type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
 fn draw_mesh(root: &Area<'_>, mesh: &MeshPicture, [x0, y0, w, h]: [f64; 4]) -> Result<(), String> {
@@ -53,15 +72,22 @@ fn draw_mesh(root: &Area<'_>, mesh: &MeshPicture, [x0, y0, w, h]: [f64; 4]) -> R
     let s = (w / (hx - lx)).min((h - 30.0) / (hy - ly)) * 0.95;
     let to = |p: (f64, f64)| ((x0 + (p.0 - lx) * s) as i32, (y0 + h - 30.0 - (p.1 - ly) * s) as i32);
     let edge = Rgb(0x55, 0x55, 0x55).plotters().mix(0.25).stroke_width(1);
+    // Edges help a coarse mesh; on a dense one they would hide the fills.
+    let edges = mesh.triangles.len() <= 3_000;
     for (t, fill) in mesh.triangles.iter().zip(&mesh.fills) {
         let corners: Vec<(i32, i32)> = t.iter().map(|&p| to(p)).collect();
         root.draw(&Polygon::new(corners.clone(), fill.plotters().filled())).why()?;
-        let mut outline = corners;
-        outline.push(outline[0]);
-        root.draw(&PathElement::new(outline, edge)).why()?;
+        if edges {
+            let mut outline = corners;
+            outline.push(outline[0]);
+            root.draw(&PathElement::new(outline, edge)).why()?;
+        }
     }
     for &d in &mesh.dots {
         root.draw(&Circle::new(to(d), 3, Rgb(0x22, 0x22, 0x22).plotters().filled())).why()?;
+    }
+    for &r in &mesh.rings {
+        root.draw(&Circle::new(to(r), 5, Rgb(0x1f, 0x78, 0xb4).plotters().stroke_width(2))).why()?;
     }
     let caption = Text::new(mesh.caption.clone(), (x0 as i32, (y0 + h - 16.0) as i32), ("sans-serif", 12));
     root.draw(&caption).why()?;
@@ -96,6 +122,7 @@ mod tests {
             triangles: vec![[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)], [(1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]],
             fills: vec![Rgb(255, 0, 0), Rgb(0, 0, 255)],
             dots: vec![(0.5, 0.5)],
+            rings: vec![],
             caption: "mesh at t = 1 s".into(),
         };
         let curves = vec![vec![1.0, 1.1, 1.2], vec![1.0, 0.9, 0.8]];
@@ -105,5 +132,20 @@ mod tests {
         for text in ["elbow", "mesh at t = 1 s", "C/C0", "angle"] {
             assert!(svg.contains(text), "{text} missing");
         }
+    }
+
+    #[test]
+    fn surface_panels_draw_each_panels_triangles_dots_and_rings() {
+        let panel = |caption: &str| MeshPicture {
+            triangles: vec![[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]],
+            fills: vec![Rgb(255, 255, 255)],
+            dots: vec![(0.2, 0.2), (0.4, 0.4)],
+            rings: vec![(0.3, 0.3)],
+            caption: caption.into(),
+        };
+        let svg = surface_panels("take", &[panel("most deformed"), panel("worst error")]).unwrap();
+        assert_eq!(svg.matches("<polygon").count(), 2);
+        assert_eq!(svg.matches("<circle").count(), 6);
+        assert!(svg.contains("most deformed") && svg.contains("worst error"));
     }
 }

@@ -9,8 +9,8 @@ mod line;
 mod multiples;
 mod spans;
 
-pub use colour::{Rgb, hue, palette};
-pub use figure::{MeshPicture, scenario_figure};
+pub use colour::{Rgb, hue, palette, stretch_colour};
+pub use figure::{MeshPicture, scenario_figure, surface_panels};
 pub use line::{Series, line_chart};
 pub use multiples::{Trace, small_multiples};
 pub use spans::{Span, span_rows};

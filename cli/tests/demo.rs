@@ -45,4 +45,22 @@ fn a_short_demo_records_trains_reconstructs_live_and_reports() {
     assert!(latency.iter().all(|l| l.latency_ns >= l.predict_ns + l.deform_ns));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("mlp"), "the report has no plots");
+
+    // The report as a browser draws it: headless Chromium's DOM holds the surface figure,
+    // its triangles and the markers (dots) beside the predictions (rings).
+    let profile = tempfile::tempdir().unwrap();
+    let dom = Command::new("chromium")
+        .args(["--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run", "--dump-dom"])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("file://{}", out.join("report.html").display()))
+        .output()
+        .expect("chromium (scripts/install.sh installs it)");
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let figure = dom.split("<figure id=\"surface\">").nth(1).expect("the page has no surface figure");
+    let figure = &figure[..figure.find("</figure>").unwrap()];
+    let triangles = figure.matches("<polygon").count();
+    let circles = figure.matches("<circle").count();
+    eprintln!("surface figure: {triangles} triangles, {circles} markers and predictions");
+    assert!(triangles > 2 * 1000, "{triangles} triangles in two panels");
+    assert!(circles >= 2 * 21, "{circles} dots and rings for 21 markers in two panels");
 }

@@ -2,22 +2,11 @@
 //! by area stretch, and every cell's capacitance ratio over the take with the driving value.
 //! The data is computed here; `stretchcap-charts` draws it.
 
-use stretchcap_charts::{ChartError, MeshPicture, Rgb};
+use stretchcap_charts::{ChartError, MeshPicture, stretch_colour as stretch_color};
 
 use crate::geom::{V3, axis_angle, mul_m, mul_v};
 use crate::scenario::Scenario;
 use crate::scenario::stretch::triangle_stretches;
-
-/// Blue (compressed) through white (rest) to red (stretched) for an area ratio.
-fn stretch_color(ratio: f64) -> Rgb {
-    let u = (ratio.max(1e-6).log2() / 0.8).clamp(-1.0, 1.0);
-    let (r, g, b) = if u >= 0.0 {
-        (255.0, 255.0 * (1.0 - u), 255.0 * (1.0 - u))
-    } else {
-        (255.0 * (1.0 + u), 255.0 * (1.0 + u), 255.0)
-    };
-    Rgb(r.round() as u8, g.round() as u8, b.round() as u8)
-}
 
 /// The figure for `scenario`, sampling the take every `step_s`.
 pub fn scenario_figure(scenario: &Scenario, step_s: f64) -> Result<String, ChartError> {
@@ -79,6 +68,7 @@ fn mesh_picture(scenario: &Scenario, t: f64) -> MeshPicture {
         triangles: order.iter().map(|&t| mesh.triangles[t].map(flat)).collect(),
         fills: order.iter().map(|&t| stretch_color(stretch[t].area)).collect(),
         dots: scenario.marker_vertices.iter().map(|&v| flat(v)).collect(),
+        rings: Vec::new(),
         caption: format!(
             "mesh at t = {t:.1} s (most deformed); color: area ratio, blue 0.57 · white 1 · red 1.74; dots: markers"
         ),

@@ -18,6 +18,7 @@ use stretchcap_sessions::StreamReader;
 use stretchcap_stages::training_data::load_training_set;
 
 use crate::demo_report::{Latency, Report, ReportRow};
+use crate::demo_surface::surface_figure;
 use crate::demo_take::{TakeSpec, record_take};
 use crate::eval::{error_plot, evaluate};
 use crate::label::{LabelSpec, label};
@@ -140,6 +141,9 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         replay(&a, &Quiet)?;
         same_reconstruction(&test_dir, &replayed)
     })?;
+    let surface = step(observer, "drawing the reconstructed surface", None, || surface_figure(&test_dir, &mlp))?;
+    std::fs::write(plots.join("surface.svg"), &surface.svg)
+        .with_context(|| format!("writing {}", plots.join("surface.svg").display()))?;
     let latency = Latency::of(&StreamReader::<ReconstructionLatency>::open(&test_dir)?.read_all()?);
     let report = Report {
         scenario: args.scenario.clone(),
@@ -150,6 +154,7 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         rows,
         latency,
         replay_identical: same,
+        surface,
         out: args.out.clone(),
         wall_s: started.elapsed().as_secs_f64(),
     };

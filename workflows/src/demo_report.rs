@@ -83,6 +83,8 @@ pub struct Report {
     pub latency: Latency,
     /// Replayed meshes identical to the live ones, of how many.
     pub replay_identical: (usize, usize),
+    /// The surface at the take's most deformed and worst-error rounds.
+    pub surface: crate::demo_surface::SurfaceFigure,
     /// The demo's folder.
     pub out: PathBuf,
     /// Wall time of the whole demo, s.
@@ -164,7 +166,11 @@ impl Report {
                 esc(&r.dir.display().to_string())
             );
         }
-        let mut plots = String::new();
+        let (deformed, worst) = (self.surface.most_deformed, self.surface.worst_error);
+        let mut plots = format!(
+            "<h2>The surface</h2><figure id=\"surface\">{}<figcaption>The MLP's live reconstruction of the test take at its most deformed round ({}) and at its worst-error round ({}, {:.2} mm mean marker error): triangles coloured by area against the rest mesh; dots are the mocap's labeled markers, rings the model's predictions, in the sensor's local frame.</figcaption></figure><h2>Marker error over time</h2>",
+            self.surface.svg, deformed.0, worst.0, worst.1
+        );
         for r in &self.rows {
             let svg = std::fs::read_to_string(&r.plot).unwrap_or_default();
             let _ = write!(plots, "<figure>{svg}<figcaption>{}</figcaption></figure>", esc(&r.model));

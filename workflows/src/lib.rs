@@ -14,6 +14,7 @@ mod error;
 
 pub mod demo;
 pub mod demo_report;
+pub mod demo_surface;
 pub mod demo_take;
 pub mod discover;
 pub mod eval;
