@@ -9,7 +9,8 @@ use crate::{Rgb, Why, palette, span_of};
 pub struct Series {
     /// Legend text.
     pub label: String,
-    /// Points, in x order; non-finite ones are left out.
+    /// Points, in x order; a non-finite one is a gap: the line stops there and starts again
+    /// at the next finite point.
     pub points: Vec<(f64, f64)>,
 }
 
@@ -33,11 +34,17 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
         chart.configure_mesh().x_desc(x_label).y_desc(y_label).light_line_style(WHITE).draw().of(title)?;
         for (i, s) in series.iter().enumerate() {
             let colour = palette(i).plotters();
-            chart
-                .draw_series(LineSeries::new(s.points.iter().copied().filter(|p| finite(&p)), colour.stroke_width(1)))
-                .of(title)?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+            let runs: Vec<&[(f64, f64)]> = s.points.split(|p| !finite(&p)).filter(|run| !run.is_empty()).collect();
+            // One line per run between gaps; the legend entry comes with the first.
+            for (k, run) in runs.iter().enumerate() {
+                let drawn =
+                    chart.draw_series(LineSeries::new(run.iter().copied(), colour.stroke_width(1))).of(title)?;
+                if k == 0 {
+                    drawn
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+                }
+            }
         }
         chart
             .configure_series_labels()
@@ -66,9 +73,10 @@ mod tests {
         for text in ["error", "time (s)", "per frame", "mean"] {
             assert!(svg.contains(text), "{text} missing");
         }
-        for colour in ["#1B9E77", "#D95F02"] {
+        // The first series has a gap: two runs and its legend mark.
+        for (colour, n) in [("#1B9E77", 3), ("#D95F02", 2)] {
             let lines = svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(colour)).count();
-            assert_eq!(lines, 2, "{colour}: its line and its legend mark");
+            assert_eq!(lines, n, "{colour}: its runs and its legend mark");
         }
     }
 

@@ -18,10 +18,11 @@ pub struct ErrorStats {
     pub std_mm: f64,
     /// Largest error, mm.
     pub max_mm: f64,
-    /// Mean error of each marker, mm (NaN-free: 0 for a marker never measured).
-    pub per_marker_mean_mm: Vec<f64>,
-    /// Mean error of each frame over its measured markers, mm.
-    pub per_frame_mean_mm: Vec<f64>,
+    /// Mean error of each marker, mm (`None` for a marker never measured).
+    pub per_marker_mean_mm: Vec<Option<f64>>,
+    /// Mean error of each frame over its measured markers, mm (`None` for a frame with no
+    /// measured marker: no score, not a zero).
+    pub per_frame_mean_mm: Vec<Option<f64>>,
 }
 
 impl ErrorStats {
@@ -65,7 +66,7 @@ impl ErrorStats {
                 fs += e;
                 fc += 1;
             }
-            per_frame.push(if fc > 0 { fs / fc as f64 } else { 0.0 });
+            per_frame.push((fc > 0).then(|| fs / fc as f64));
         }
         let n = samples.max(1) as f64;
         let mean = sum / n;
@@ -75,7 +76,7 @@ impl ErrorStats {
             mean_mm: mean,
             std_mm: (sq / n - mean * mean).max(0.0).sqrt(),
             max_mm: max,
-            per_marker_mean_mm: per_marker.iter().map(|&(s, c)| if c > 0 { s / c as f64 } else { 0.0 }).collect(),
+            per_marker_mean_mm: per_marker.iter().map(|&(s, c)| (c > 0).then(|| s / c as f64)).collect(),
             per_frame_mean_mm: per_frame,
         })
     }
@@ -93,6 +94,8 @@ mod tests {
         assert_eq!((s.samples, s.mean_mm, s.max_mm, s.std_mm), (1, 5.0, 5.0, 0.0));
         let s = ErrorStats::compute(&pred, &truth, &[true, true], 2).unwrap();
         assert_eq!((s.mean_mm, s.max_mm, s.std_mm), (52.0, 99.0, 47.0));
-        assert_eq!(s.per_marker_mean_mm, vec![5.0, 99.0]);
+        assert_eq!(s.per_marker_mean_mm, vec![Some(5.0), Some(99.0)]);
+        let s = ErrorStats::compute(&pred, &truth, &[true, false, false, false], 1).unwrap();
+        assert_eq!(s.per_frame_mean_mm, vec![Some(5.0), None], "a frame with nothing measured has no score");
     }
 }

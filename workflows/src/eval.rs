@@ -55,7 +55,18 @@ pub fn evaluate(model: &LoadedModel, session: &Path) -> crate::Result<Evaluation
 
 /// The error-over-time picture: every frame's mean marker error and the overall mean.
 pub fn error_plot(e: &Evaluation, model: &str) -> Result<String, ChartError> {
-    let frames: Vec<(f64, f64)> = e.times_s.iter().copied().zip(e.stats.per_frame_mean_mm.iter().copied()).collect();
+    // A frame without a score, and a stretch of time with no frames (rounds the labeler
+    // discarded), are gaps in the line, not zeros: NaN breaks it.
+    let mut spacing: Vec<f64> = e.times_s.windows(2).map(|w| w[1] - w[0]).collect();
+    spacing.sort_by(f64::total_cmp);
+    let typical = spacing.get(spacing.len() / 2).copied().unwrap_or(f64::INFINITY);
+    let mut frames: Vec<(f64, f64)> = Vec::with_capacity(e.times_s.len());
+    for (i, (&t, score)) in e.times_s.iter().zip(&e.stats.per_frame_mean_mm).enumerate() {
+        if i > 0 && t - e.times_s[i - 1] > 3.0 * typical {
+            frames.push((t, f64::NAN));
+        }
+        frames.push((t, score.unwrap_or(f64::NAN)));
+    }
     let (t0, t1) = (frames.first().map_or(0.0, |p| p.0), frames.last().map_or(1.0, |p| p.0));
     line_chart(
         &format!(
