@@ -95,7 +95,7 @@ mod tests {
         let s = ErrorStats::compute(&pred, &truth, &[true, true], 2).unwrap();
         assert_eq!((s.mean_mm, s.max_mm, s.std_mm), (52.0, 99.0, 47.0));
         assert_eq!(s.per_marker_mean_mm, vec![Some(5.0), Some(99.0)]);
-        let s = ErrorStats::compute(&pred, &truth, &[true, false, false, false], 1).unwrap();
+        let s = ErrorStats::compute(&pred, &truth, &[true, false], 1).unwrap();
         assert_eq!(s.per_frame_mean_mm, vec![Some(5.0), None], "a frame with nothing measured has no score");
     }
 }
