@@ -33,6 +33,8 @@ pip_install() {
 python3 -c "import duckdb" >/dev/null 2>&1 || pip_install duckdb
 # pyxdf: the export test reads XDF files as labs do.
 python3 -c "import pyxdf" >/dev/null 2>&1 || pip_install pyxdf
+# schemathesis: the control API is tested against its OpenAPI document with it.
+command -v schemathesis >/dev/null 2>&1 || pip_install schemathesis
 pip_install "$REPO/python"
 python3 -c "import duckdb, stretchcap; print('duckdb', duckdb.__version__, '+ stretchcap (python/)')"
 

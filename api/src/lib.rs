@@ -81,12 +81,20 @@ pub fn parse_body<T: DeserializeOwned + Default>(content_type: Option<&str>, byt
     if !json {
         return Err(BodyError::NotJson);
     }
+    // An object, as the document says: serde would also take a struct from an array of its
+    // fields in order (`[null, null]`; schemathesis found it accepted).
+    if bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return Err(BodyError::Invalid { at: String::new(), detail: "expected a JSON object".into() });
+    }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let value = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
         let path = e.path().to_string();
         let at = if path == "." { String::new() } else { format!(" at {path}") };
         BodyError::Invalid { at, detail: e.into_inner().to_string() }
-    })
+    })?;
+    // Nothing but whitespace after the object.
+    de.end().map_err(|e| BodyError::Invalid { at: String::new(), detail: e.to_string() })?;
+    Ok(value)
 }
 
 #[cfg(test)]
@@ -105,5 +113,10 @@ mod tests {
         assert!(e.contains("at notes") && e.contains("invalid type"), "{e}");
         let e = parse_body::<Annotations>(None, br#"{"colour": "red"}"#).unwrap_err().to_string();
         assert!(e.contains("unknown field `colour`"), "{e}");
+        // Only an object, and nothing after it.
+        let e = parse_body::<StartRequest>(None, b"[null, null]").unwrap_err().to_string();
+        assert!(e.contains("expected a JSON object"), "{e}");
+        let e = parse_body::<StartRequest>(None, br#"{} {"name": "x"}"#).unwrap_err().to_string();
+        assert!(e.contains("trailing"), "{e}");
     }
 }

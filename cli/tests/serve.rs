@@ -541,3 +541,26 @@ fn serve_records_a_multicasting_mocap() {
     assert_eq!(senders.len(), 1, "{senders:?}");
     assert!(senders.iter().all(|s| s.ends_with(&format!(":{data}"))), "{senders:?}");
 }
+
+/// schemathesis (PyPI) against a real `serve` with a token: requests generated from the
+/// OpenAPI document, broken ones, and stateful sequences (start, annotate, stop). No 5xx,
+/// every response as documented, authentication enforced. A fixed seed: the same run each
+/// time.
+#[test]
+fn schemathesis_finds_no_failure_in_the_control_api() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = lab_config(dir.path(), free_port(), free_port());
+    let token = "tok-schemathesis-1234";
+    let (_service, url) = serve(&config, "127.0.0.1:0", Some(token));
+    let o = Command::new("schemathesis")
+        .args(["run", &format!("{url}/openapi.json"), "--checks", "all", "--max-examples", "25", "--seed", "1"])
+        .args(["-H", &format!("Authorization: Bearer {token}")])
+        .env("NO_COLOR", "1")
+        .current_dir(dir.path())
+        .output()
+        .unwrap_or_else(|e| panic!("schemathesis is needed for this test (scripts/install.sh installs it): {e}"));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let summary = out.lines().skip_while(|l| !l.contains("SUMMARY")).collect::<Vec<_>>().join("\n");
+    eprintln!("{summary}");
+    assert!(o.status.success(), "schemathesis found failures:\n{out}\n{}", String::from_utf8_lossy(&o.stderr));
+}

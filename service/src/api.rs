@@ -135,6 +135,14 @@ async fn annotate(
     headers: HeaderMap,
     bytes: Bytes,
 ) -> Result<impl IntoResponse, ApiError> {
+    // The body is required (the document says so): a PATCH without one is a client's
+    // mistake, not a request to change nothing. `{}` is a valid, empty change.
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(ApiError(
+            StatusCode::BAD_REQUEST,
+            "a JSON body is required: {\"subject\", \"placement_photo\" or \"notes\": ...}".into(),
+        ));
+    }
     let update: Annotations = parse_body(&headers, &bytes)?;
     let id = resolve(&s, id).await?;
     Ok(Json(s.service.annotate(&id, update)?))

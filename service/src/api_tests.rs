@@ -102,6 +102,9 @@ async fn sessions_start_stop_annotate_and_list() {
     let (status, body) = call(&app, "PATCH", "/sessions/current/annotations", &ct, br#"{"notes": "n"}"#.to_vec()).await;
     assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
     assert_eq!(json(&body)["annotations"], serde_json::json!({"subject": "P7", "notes": "n"}));
+    let (status, body) = call(&app, "PATCH", "/sessions/current/annotations", &ct, Vec::new()).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST, "a PATCH without a body (schemathesis found it accepted)");
+    assert!(json(&body)["error"].as_str().unwrap().contains("body is required"));
     let (status, body) = call(&app, "POST", "/sessions/nope/stop", &[], Vec::new()).await;
     assert_eq!(status, StatusCode::NOT_FOUND, "{}", String::from_utf8_lossy(&body));
     let (status, body) = call(&app, "POST", &format!("/sessions/{id}/stop"), &[], Vec::new()).await;
