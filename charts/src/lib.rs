@@ -1,17 +1,20 @@
 //! Every chart stretchcap draws, as SVG text through plotters' SVG backend: line charts
-//! (error over time), span rows (the labeler's track bars), small multiples (marker traces)
+//! (error over time) and bundles of many lines (cell traces), a layout with a value per
+//! marker, span rows (the labeler's track bars), small multiples (marker traces)
 //! and the scenario figure (a shaded mesh beside its cells' curves). Callers compute the
 //! data; this crate only draws it.
 
 mod colour;
 mod figure;
+mod layout_map;
 mod line;
 mod multiples;
 mod spans;
 
 pub use colour::{Rgb, hue, palette, stretch_colour};
 pub use figure::{MeshPicture, scenario_figure, surface_panels};
-pub use line::{Series, line_chart};
+pub use layout_map::{LayoutValues, layout_values};
+pub use line::{Series, line_chart, many_lines};
 pub use multiples::{Trace, small_multiples};
 pub use spans::{Span, span_rows};
 

@@ -58,6 +58,41 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
     Ok(svg)
 }
 
+/// A 900 x 360 chart of many unlabelled lines (one per cell), coloured around the hue
+/// wheel; non-finite points are gaps. For traces too many for a legend.
+pub fn many_lines(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    lines: &[Vec<(f64, f64)>],
+) -> Result<String, crate::ChartError> {
+    let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let (x0, x1) = span_of(lines.iter().flat_map(|s| s.iter().filter(finite).map(|p| p.0)));
+    let (y0, y1) = span_of(lines.iter().flat_map(|s| s.iter().filter(finite).map(|p| p.1)));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 360)).into_drawing_area();
+        root.fill(&WHITE).of(title)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 14))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(52)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .of(title)?;
+        chart.configure_mesh().x_desc(x_label).y_desc(y_label).light_line_style(WHITE).draw().of(title)?;
+        for (i, line) in lines.iter().enumerate() {
+            for run in line.split(|p| !finite(&p)).filter(|run| !run.is_empty()) {
+                chart
+                    .draw_series(LineSeries::new(run.iter().copied(), crate::hue(i).mix(0.7).stroke_width(1)))
+                    .of(title)?;
+            }
+        }
+        root.present().of(title)?;
+    }
+    Ok(svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +113,14 @@ mod tests {
             let lines = svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(colour)).count();
             assert_eq!(lines, n, "{colour}: its runs and its legend mark");
         }
+    }
+
+    #[test]
+    fn many_lines_draws_one_polyline_per_run() {
+        let lines = vec![vec![(0.0, 1.0), (1.0, 2.0)], vec![(0.0, 3.0), (1.0, f64::NAN), (2.0, 1.0), (3.0, 2.0)]];
+        let svg = many_lines("cells", "s", "pF", &lines).unwrap();
+        let drawn = svg.lines().filter(|l| l.starts_with("<polyline") && !l.contains("#000000")).count();
+        assert_eq!(drawn, 3, "one per run, axes aside");
     }
 
     #[test]

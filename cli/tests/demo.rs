@@ -63,4 +63,10 @@ fn a_short_demo_records_trains_reconstructs_live_and_reports() {
     eprintln!("surface figure: {triangles} triangles, {circles} markers and predictions");
     assert!(triangles > 2 * 1000, "{triangles} triangles in two panels");
     assert!(circles >= 2 * 21, "{circles} dots and rings for 21 markers in two panels");
+    let figure = |id: &str| {
+        let f = dom.split(&format!("<figure id=\"{id}\">")).nth(1).unwrap_or_else(|| panic!("no figure {id}"));
+        f[..f.find("</figure>").unwrap()].to_string()
+    };
+    assert!(figure("marker-errors").matches("<circle").count() >= 2 * 21, "each marker on the layout");
+    assert!(figure("cell-traces").matches("<polyline").count() >= 92, "a trace per cell");
 }

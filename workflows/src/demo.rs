@@ -17,6 +17,7 @@ use stretchcap_schemas::streams::{ModelPrediction, ReconstructedMesh, Reconstruc
 use stretchcap_sessions::StreamReader;
 use stretchcap_stages::training_data::load_training_set;
 
+use crate::demo_figures::{cell_traces, marker_error_map};
 use crate::demo_report::{Latency, Report, ReportRow};
 use crate::demo_surface::surface_figure;
 use crate::demo_take::{TakeSpec, record_take};
@@ -144,6 +145,13 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
     let surface = step(observer, "drawing the reconstructed surface", None, || surface_figure(&test_dir, &mlp))?;
     std::fs::write(plots.join("surface.svg"), &surface.svg)
         .with_context(|| format!("writing {}", plots.join("surface.svg").display()))?;
+    let mlp_stats =
+        &rows.iter().find(|r| r.model == ModelKind::Mlp.as_str()).context("the MLP was not evaluated")?.stats;
+    let marker_map_svg = marker_error_map(&test_dir, ModelKind::Mlp.as_str(), mlp_stats)?;
+    let cell_traces_svg = cell_traces(&test_dir)?;
+    for (name, svg) in [("marker-errors.svg", &marker_map_svg), ("cell-traces.svg", &cell_traces_svg)] {
+        std::fs::write(plots.join(name), svg).with_context(|| format!("writing {}", plots.join(name).display()))?;
+    }
     let latency = Latency::of(&StreamReader::<ReconstructionLatency>::open(&test_dir)?.read_all()?);
     let report = Report {
         scenario: args.scenario.clone(),
@@ -155,6 +163,8 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         latency,
         replay_identical: same,
         surface,
+        marker_map_svg,
+        cell_traces_svg,
         out: args.out.clone(),
         wall_s: started.elapsed().as_secs_f64(),
     };

@@ -85,6 +85,12 @@ pub struct Report {
     pub replay_identical: (usize, usize),
     /// The surface at the take's most deformed and worst-error rounds.
     pub surface: crate::demo_surface::SurfaceFigure,
+    /// The MLP's per-marker error on the layout (SVG).
+    #[serde(skip)]
+    pub marker_map_svg: String,
+    /// Every cell's capacitance over the test take (SVG).
+    #[serde(skip)]
+    pub cell_traces_svg: String,
     /// The demo's folder.
     pub out: PathBuf,
     /// Wall time of the whole demo, s.
@@ -168,8 +174,8 @@ impl Report {
         }
         let (deformed, worst) = (self.surface.most_deformed, self.surface.worst_error);
         let mut plots = format!(
-            "<h2>The surface</h2><figure id=\"surface\">{}<figcaption>The MLP's live reconstruction of the test take at its most deformed round ({}) and at its worst-error round ({}, {:.2} mm mean marker error): triangles coloured by area against the rest mesh; dots are the mocap's labeled markers, rings the model's predictions, in the sensor's local frame.</figcaption></figure><h2>Marker error over time</h2>",
-            self.surface.svg, deformed.0, worst.0, worst.1
+            "<h2>The surface</h2><figure id=\"surface\">{}<figcaption>The MLP's live reconstruction of the test take at its most deformed round ({}) and at its worst-error round ({}, {:.2} mm mean marker error): triangles coloured by area against the rest mesh; dots are the mocap's labeled markers, rings the model's predictions, in the sensor's local frame.</figcaption></figure><h2>Where the error is</h2><figure id=\"marker-errors\">{}<figcaption>The MLP's mean error of each marker over the test take, at the marker's place on the flat sheet.</figcaption></figure><h2>The cells</h2><figure id=\"cell-traces\">{}<figcaption>Every cell's capacitance over the test take, relative to its first round: what the model reads.</figcaption></figure><h2>Marker error over time</h2>",
+            self.surface.svg, deformed.0, worst.0, worst.1, self.marker_map_svg, self.cell_traces_svg
         );
         for r in &self.rows {
             let svg = std::fs::read_to_string(&r.plot).unwrap_or_default();

@@ -13,6 +13,7 @@
 mod error;
 
 pub mod demo;
+pub mod demo_figures;
 pub mod demo_report;
 pub mod demo_surface;
 pub mod demo_take;
