@@ -7,8 +7,9 @@
 #                                         committed corpus, new inputs into a scratch folder
 #                                         (what .ci/run does)
 #   scripts/fuzz.sh run RUNS [TARGET...]  each target (default: all) for RUNS executions,
-#                                         growing fuzz/corpus/TARGET; prints one JSON line
-#                                         per target with its executions, coverage and time
+#                                         growing fuzz/corpus/TARGET (minimized after the
+#                                         run); prints one JSON line per target with its
+#                                         executions, coverage and time
 #
 # Long runs build without AddressSanitizer and with debug assertions (target/long): every
 # parser and the vendored c3dio are safe Rust (no `unsafe`), so what a fuzzer can find there
@@ -50,6 +51,9 @@ case "$mode" in
         -runs="$runs" -max_len=65536 -print_final_stats=1 2>"logs/$t.log" \
         || { tail -40 "logs/$t.log" >&2; echo "fuzz: $t found a crash (logs/$t.log)" >&2; exit 1; }
       secs=$(( $(date +%s) - start ))
+      # libFuzzer leaves every unit it ever added on disk (22,849 files for session_config's
+      # 3,480 that matter): keep the minimal corpus with the same coverage.
+      cargo +nightly fuzz cmin "${long[@]}" "$t" "corpus/$t" >/dev/null 2>&1
       done_line=$(grep 'DONE' "logs/$t.log" | tail -1)
       cov=$(echo "$done_line" | grep -o 'cov: [0-9]*' | grep -o '[0-9]*')
       ft=$(echo "$done_line" | grep -o 'ft: [0-9]*' | grep -o '[0-9]*')
