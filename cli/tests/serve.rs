@@ -527,12 +527,16 @@ fn serve_records_a_multicasting_mocap() {
     std::fs::write(&config, text).unwrap();
     let (_service, url) = serve(&config, "127.0.0.1:0", None);
     wait_for_sources(&url);
-    let id = ctl(&url, &["start"]).trim().to_string();
+    // `--json` here: one JSON document each, the API's reply.
+    let started: serde_json::Value = serde_json::from_str(&ctl(&url, &["start", "--json"])).unwrap();
+    let id = started["id"].as_str().unwrap().to_string();
+    assert_eq!(started["state"], "recording");
     std::thread::sleep(Duration::from_secs(3));
-    let stopped = ctl(&url, &["stop", &id]);
-    assert!(stopped.contains("closed"), "{stopped}");
+    let stopped: serde_json::Value = serde_json::from_str(&ctl(&url, &["stop", &id, "--json"])).unwrap();
+    assert_eq!(stopped["state"], "closed", "{stopped}");
     let out = dir.path().join("sessions").join(&id);
     let frames = StreamReader::<MocapFrame>::open(&out).unwrap().read_all().unwrap();
+    assert_eq!(stopped["rows"]["mocap_frames"].as_u64(), Some(frames.len() as u64), "{stopped}");
     assert!(frames.len() >= 250, "{} mocap frames in 3 s at 100 Hz", frames.len());
     let numbers: Vec<u64> = frames.iter().map(|f| f.frame.0).collect();
     assert!(numbers.windows(2).all(|w| w[1] == w[0] + 1), "a multicast mocap frame is missing");
