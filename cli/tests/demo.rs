@@ -16,21 +16,25 @@ fn a_short_demo_records_trains_reconstructs_live_and_reports() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("demo");
     let o = Command::new(exe)
-        .args(["demo", "--train-s", "30", "--test-s", "12", "--epochs", "15", "--quiet"])
+        .args(["demo", "--train-s", "30", "--test-s", "12", "--epochs", "15", "--quiet", "--json"])
         .args(["--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    eprintln!("{stdout}");
+    // `--json`: the report as one document.
+    let report: serde_json::Value = serde_json::from_str(&stdout).expect("demo --json printed one JSON document");
+    eprintln!("{}", std::fs::read_to_string(out.join("accuracy.md")).unwrap());
     for model in ["mlp", "linear", "svr"] {
-        let line = stdout.lines().find(|l| l.starts_with(&format!("| {model} |"))).expect(model);
-        let cells: Vec<f64> = line.split('|').map(str::trim).filter_map(|c| c.parse().ok()).collect::<Vec<_>>();
-        let (mean, std, max) = (cells[0], cells[1], cells[2]);
+        let row = report["rows"].as_array().unwrap().iter().find(|r| r["model"] == model).expect(model);
+        let s = &row["stats"];
+        let (mean, std, max) =
+            (s["mean_mm"].as_f64().unwrap(), s["std_mm"].as_f64().unwrap(), s["max_mm"].as_f64().unwrap());
         assert!(mean.is_finite() && mean > 0.0 && mean < 15.0, "{model}: mean {mean} mm");
-        assert!(std >= 0.0 && max >= mean, "{model}: {line}");
+        assert!(std >= 0.0 && max >= mean, "{model}: {row}");
     }
-    assert!(stdout.contains("identical to the live ones"), "{stdout}");
+    let same = &report["replay_identical"];
+    assert_eq!(same[0], same[1], "the replay reproduced {same} meshes");
     for f in ["report.html", "accuracy.md", "plots/mlp-error.svg", "models/mlp/model.json"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
