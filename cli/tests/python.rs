@@ -14,6 +14,21 @@ fn ok(o: &Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// Runs `tests/python/SCRIPT ARGS` with the repo's package (`python/`) on the path and
+/// returns the one JSON object it prints.
+fn python_json(script: &str, args: &[String]) -> serde_json::Value {
+    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let out = Command::new("python3")
+        .arg(format!("{repo}/tests/python/{script}"))
+        .args(args)
+        .env("PYTHONPATH", format!("{repo}/python"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run python3 ({e}); run scripts/install.sh"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{script} failed (scripts/install.sh installs its modules):\n{stderr}");
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{script} printed no JSON ({e})"))
+}
+
 #[test]
 fn load_model_in_python_reproduces_the_rust_models_predictions() {
     let tmp = tempfile::tempdir().unwrap();
@@ -33,16 +48,7 @@ fn load_model_in_python_reproduces_the_rust_models_predictions() {
         pairs.push(model);
         pairs.push(replayed);
     }
-    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = Command::new("python3")
-        .arg(format!("{repo}/tests/python/load_model.py"))
-        .args(&pairs)
-        .env("PYTHONPATH", format!("{repo}/python"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 ({e}); run scripts/install.sh"));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "load_model.py failed (run scripts/install.sh for numpy, safetensors):\n{stderr}");
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report = python_json("load_model.py", &pairs);
     eprintln!("{report}");
     if report["torch"].is_null() {
         eprintln!("PyTorch is not installed: the torch modules were not checked (pip install torch)");
@@ -77,16 +83,8 @@ fn pyxdf_reads_an_exported_session_with_identical_samples_and_times() {
     let o = stretchcap(&["export", "xdf", take.to_str().unwrap(), "--out", xdf.to_str().unwrap(), "--json"]);
     ok(&o);
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = Command::new("python3")
-        .arg(format!("{repo}/tests/python/xdf_roundtrip.py"))
-        .args([&take, &xdf])
-        .env("PYTHONPATH", format!("{repo}/python"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 ({e}); run scripts/install.sh"));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "xdf_roundtrip.py failed (run scripts/install.sh for pyxdf):\n{stderr}");
-    let read: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read =
+        python_json("xdf_roundtrip.py", &[take.to_str().unwrap().to_string(), xdf.to_str().unwrap().to_string()]);
     eprintln!("{read}");
     for s in summary["streams"].as_array().unwrap() {
         let name = s["name"].as_str().unwrap();

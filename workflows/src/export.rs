@@ -94,6 +94,27 @@ fn each_batch<R: StreamRecord>(session: &Path, mut f: impl FnMut(Vec<R>) -> crat
     Ok(())
 }
 
+/// Writes every row of stream `R` as samples of XDF stream `id` (`values` makes a row's
+/// channels), [`CHUNK`] rows a chunk; returns the samples written.
+fn write_stream<R: StreamRecord, W: std::io::Write>(
+    xdf: &mut XdfWriter<W>,
+    session: &Path,
+    id: u32,
+    out_err: &dyn Fn() -> String,
+    values: impl Fn(&R) -> Vec<f64>,
+) -> crate::Result<u64> {
+    let mut n = 0u64;
+    each_batch::<R>(session, |rows| {
+        for chunk in rows.chunks(CHUNK) {
+            let samples: Vec<(f64, Vec<f64>)> = chunk.iter().map(|r| (seconds(r.host_time_ns()), values(r))).collect();
+            n += samples.len() as u64;
+            xdf.samples(id, &samples).with_context(out_err)?;
+        }
+        Ok(())
+    })?;
+    Ok(n)
+}
+
 fn seconds(host_time_ns: u64) -> f64 {
     host_time_ns as f64 * 1e-9
 }
@@ -138,64 +159,31 @@ pub fn export_xdf(spec: &XdfSpec) -> crate::Result<Exported> {
     let mut exported = Vec::new();
     let out_err = || format!("writing {}", spec.out.display());
 
+    let cells_of = |pf: &[f64]| {
+        let mut v = pf.to_vec();
+        v.resize(cells, f64::NAN);
+        v
+    };
     let id = xdf.add_stream(info(CellFrame::STREAM, "Capacitance", cell_channels(cells))).with_context(out_err)?;
-    let mut n = 0u64;
-    each_batch::<CellFrame>(session, |rows| {
-        for chunk in rows.chunks(CHUNK) {
-            let samples: Vec<(f64, Vec<f64>)> = chunk
-                .iter()
-                .map(|r| {
-                    let mut v = r.cells_pf.clone();
-                    v.resize(cells, f64::NAN);
-                    (seconds(r.host_time_ns.0), v)
-                })
-                .collect();
-            n += samples.len() as u64;
-            xdf.samples(id, &samples).with_context(out_err)?;
-        }
-        Ok(())
-    })?;
+    let n = write_stream::<CellFrame, _>(&mut xdf, session, id, &out_err, |r| cells_of(&r.cells_pf))?;
     exported.push(ExportedStream { name: CellFrame::STREAM.into(), samples: n, channels: cells });
 
     let mut channels = cell_channels(cells);
     channels.extend(marker_channels(synced_slots));
     let width = channels.len();
     let id = xdf.add_stream(info(SyncedFrame::STREAM, "Mocap", channels)).with_context(out_err)?;
-    let mut n = 0u64;
-    each_batch::<SyncedFrame>(session, |rows| {
-        for chunk in rows.chunks(CHUNK) {
-            let samples: Vec<(f64, Vec<f64>)> = chunk
-                .iter()
-                .map(|r| {
-                    let mut v = r.cells_pf.clone();
-                    v.resize(cells, f64::NAN);
-                    slots(&mut v, r.markers.iter().map(|m| (m.track_id, m.x_mm, m.y_mm, m.z_mm)), synced_slots);
-                    (seconds(r.host_time_ns.0), v)
-                })
-                .collect();
-            n += samples.len() as u64;
-            xdf.samples(id, &samples).with_context(out_err)?;
-        }
-        Ok(())
+    let n = write_stream::<SyncedFrame, _>(&mut xdf, session, id, &out_err, |r| {
+        let mut v = cells_of(&r.cells_pf);
+        slots(&mut v, r.markers.iter().map(|m| (m.track_id, m.x_mm, m.y_mm, m.z_mm)), synced_slots);
+        v
     })?;
     exported.push(ExportedStream { name: SyncedFrame::STREAM.into(), samples: n, channels: width });
 
     let id = xdf.add_stream(info(MocapFrame::STREAM, "Mocap", marker_channels(mocap_slots))).with_context(out_err)?;
-    let mut n = 0u64;
-    each_batch::<MocapFrame>(session, |rows| {
-        for chunk in rows.chunks(CHUNK) {
-            let samples: Vec<(f64, Vec<f64>)> = chunk
-                .iter()
-                .map(|r| {
-                    let mut v = Vec::with_capacity(4 * mocap_slots);
-                    slots(&mut v, r.markers.iter().map(|m| (m.track_id, m.x_mm, m.y_mm, m.z_mm)), mocap_slots);
-                    (seconds(r.host_time_ns.0), v)
-                })
-                .collect();
-            n += samples.len() as u64;
-            xdf.samples(id, &samples).with_context(out_err)?;
-        }
-        Ok(())
+    let n = write_stream::<MocapFrame, _>(&mut xdf, session, id, &out_err, |r| {
+        let mut v = Vec::with_capacity(4 * mocap_slots);
+        slots(&mut v, r.markers.iter().map(|m| (m.track_id, m.x_mm, m.y_mm, m.z_mm)), mocap_slots);
+        v
     })?;
     exported.push(ExportedStream { name: MocapFrame::STREAM.into(), samples: n, channels: 4 * mocap_slots });
     xdf.finish().with_context(out_err)?;
