@@ -15,6 +15,7 @@ use crate::events::EventSink;
 
 /// A stage's lifecycle state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum StageState {
     /// Running (possibly after restarts).

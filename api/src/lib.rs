@@ -8,10 +8,13 @@ use serde::{Deserialize, Serialize};
 
 /// `POST /sessions`: start recording.
 #[derive(Debug, Default, Clone, Deserialize, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct StartRequest {
-    /// Name of the session (default: `[session] name`); its id is `NAME-UNIXSECONDS`.
+    /// Name of the session (default, or null: `[session] name`); its id is
+    /// `NAME-UNIXSECONDS`.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(pattern = "^[A-Za-z0-9._-]{1,100}$"))]
     pub name: Option<String>,
     /// Who wears the sensor.
     #[serde(default)]
@@ -26,6 +29,7 @@ pub struct StartRequest {
 
 /// What an experimenter notes about a session.
 #[derive(Debug, Default, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Annotations {
     /// Who wears the sensor.

@@ -70,6 +70,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let out = dir.path().join("session");
     let o = Command::new(exe)
         .args(["record", "--config", config.to_str().unwrap(), "--duration", "7", "--out", out.to_str().unwrap()])
+        .arg("--json")
         .output()
         .unwrap();
     let _ = board.kill();
@@ -86,6 +87,14 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let good = synced.iter().filter(|f| f.quality == SyncQuality::Good).count();
     assert!(good >= 20, "{good} of {} synchronized frames good", synced.len());
     assert!(cells.iter().all(|c| c.cells_pf.len() == 92));
+    // `--json`: one document, the session's summary, with the rows the readers read.
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = |stream: &str| {
+        summary["streams"].as_array().unwrap().iter().find(|s| s["name"] == stream).map(|s| s["rows"].as_u64().unwrap())
+    };
+    assert_eq!(rows("cell_frames"), Some(cells.len() as u64), "{summary}");
+    assert_eq!(rows("mocap_frames"), Some(frames.len() as u64), "{summary}");
+    assert_eq!(rows("synced_frames"), Some(synced.len() as u64), "{summary}");
     let status = String::from_utf8_lossy(&o.stderr);
     assert!(status.contains("board ") && status.contains("Hz") && status.contains("offset board"), "{status}");
 
@@ -335,4 +344,70 @@ fn record_decodes_a_natnet_3_0_server_as_it_decodes_4_1() {
         }
     }
     assert!(common >= 200, "only {common} frames in both recordings");
+}
+
+/// `live`: the board alone through the pty, a model trained on a simulated take of the same
+/// world, markers predicted and the mesh deformed for every complete round; `--json`
+/// prints the session's summary, with the rows the readers read.
+#[test]
+fn live_reconstructs_from_the_board_alone_and_reports_json() {
+    let _turn = one_at_a_time();
+    let exe = env!("CARGO_BIN_EXE_stretchcap");
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let take = path("take");
+    let model = path("model");
+    let steps: [&[&str]; 3] = [
+        &["simulate", "--scenario", "wrist", "--seed", "4", "--duration", "30", "--no-c3d", "--quiet", "--out", &take],
+        &["label", &take, "--fill", "--quiet"],
+        &["train", &take, "--model", "linear", "--quiet", "--out", &model],
+    ];
+    for args in steps {
+        let o = Command::new(exe).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let link = dir.path().join("board-tty");
+    let mut board = Command::new(exe)
+        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "8"])
+        .args(["--link", link.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    for _ in 0..100 {
+        if link.exists() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = dir.path().join("live");
+    // The config names a mocap; `live` does not use it (nothing listens on its ports).
+    let config = lab_config(dir.path(), link.to_str().unwrap(), free_udp_port(), 0);
+    let o = Command::new(exe)
+        .args(["live", "--config", config.to_str().unwrap(), "--model", &model])
+        .args(["--duration", "4", "--quiet", "--json", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let _ = board.kill();
+    let _ = board.wait();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("not one JSON document ({e}): {}", String::from_utf8_lossy(&o.stdout)));
+    let rows = |stream: &str| {
+        summary["streams"].as_array().unwrap().iter().find(|s| s["name"] == stream).map(|s| s["rows"].as_u64().unwrap())
+    };
+    let cells = StreamReader::<CellFrame>::open(&out).unwrap().read_all().unwrap();
+    let predictions =
+        StreamReader::<stretchcap_schemas::streams::ModelPrediction>::open(&out).unwrap().read_all().unwrap();
+    let meshes =
+        StreamReader::<stretchcap_schemas::streams::ReconstructedMesh>::open(&out).unwrap().read_all().unwrap();
+    // About 4 s at ~8 Hz.
+    let complete = cells.iter().filter(|c| c.complete).count();
+    assert!(complete >= 20, "{complete} complete cell frames");
+    assert!(predictions.len() * 10 >= complete * 9, "{} predictions of {complete} rounds", predictions.len());
+    assert_eq!(meshes.len(), predictions.len());
+    assert_eq!(rows("cell_frames"), Some(cells.len() as u64), "{summary}");
+    assert_eq!(rows("model_predictions"), Some(predictions.len() as u64), "{summary}");
+    assert_eq!(rows("reconstructed_meshes"), Some(meshes.len() as u64), "{summary}");
+    assert!(rows("mocap_frames").is_none_or(|n| n == 0), "{summary}");
 }

@@ -106,6 +106,14 @@ fn serve_records_three_sessions_through_its_api_against_the_truth() {
     assert_eq!(list.iter().map(|s| s["id"].as_str().unwrap()).collect::<Vec<_>>(), ids);
     assert!(list.iter().all(|s| s["state"] == "closed"), "{list:?}");
     assert_eq!(list[1]["annotations"]["subject"], "P2");
+    // An annotation after the take; `--json` prints the session the API returns.
+    let annotated: serde_json::Value =
+        serde_json::from_str(&ctl(&url, &["annotate", &ids[0], "--notes", "re-noted", "--json"])).unwrap();
+    assert_eq!(annotated["id"], ids[0].as_str());
+    assert_eq!(
+        (&annotated["annotations"]["notes"], &annotated["annotations"]["subject"]),
+        (&"re-noted".into(), &"P1".into())
+    );
     let metrics = ctl(&url, &["status"]);
     assert!(metrics.contains("status     ok"), "{metrics}");
 

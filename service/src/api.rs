@@ -1,8 +1,11 @@
 //! The control API: HTTP + JSON. Every error is a JSON `{"error": ...}` with a 4xx status
 //! naming what was wrong (5xx only for a failure of the service itself). With a token
 //! configured, every request needs `Authorization: Bearer TOKEN`, compared in constant time.
+//! The OpenAPI document is generated from the handlers' `#[utoipa::path]`s and the types
+//! they take and return, and the router is made from the same list, so neither can name a
+//! route the other lacks.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use axum::Router;
 use axum::body::Bytes;
@@ -10,15 +13,15 @@ use axum::extract::{Path, Request, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Json, Response};
-use axum::routing::{get, patch, post};
 use serde::de::DeserializeOwned;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use crate::annotations::Annotations;
-use crate::report::{health, prometheus, snapshot};
-use crate::service::{Refusal, Service, StartRequest};
-
-/// The OpenAPI 3.1 document of this API.
-pub const OPENAPI: &str = include_str!("openapi.json");
+use crate::health::{Health, health};
+use crate::report::{prometheus, snapshot};
+use crate::service::{Refusal, Service, SessionInfo, StartRequest};
 
 /// The largest request body accepted, bytes.
 const MAX_BODY: usize = 64 * 1024;
@@ -37,9 +40,17 @@ pub struct ApiState {
 /// A JSON error response.
 pub struct ApiError(pub StatusCode, pub String);
 
+/// The body of every error.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+#[schema(as = Error)]
+pub struct ErrorBody {
+    /// What was wrong, for a person.
+    pub error: String,
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.0, Json(serde_json::json!({ "error": self.1 }))).into_response()
+        (self.0, Json(ErrorBody { error: self.1 })).into_response()
     }
 }
 
@@ -82,27 +93,62 @@ async fn require_token(State(state): State<ApiState>, req: Request, next: Next) 
     next.run(req).await
 }
 
-/// `200` when `ok`, `503` when degraded (the same document): a load balancer, a systemd
-/// watchdog or `curl -f` reads the state from the status code alone.
-async fn get_health(State(s): State<ApiState>) -> (StatusCode, Json<serde_json::Value>) {
+/// Each stage's state, each source's last data, sync offsets, disk: `200` when `ok`, `503`
+/// when degraded (the same document), so a load balancer, a systemd watchdog or `curl -f`
+/// reads the state from the status code alone.
+#[utoipa::path(get, path = "/health", responses(
+    (status = 200, description = "Health, status ok.", body = Health),
+    (status = 503, description = "Health, status degraded (the same document).", body = Health),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+))]
+async fn get_health(State(s): State<ApiState>) -> (StatusCode, Json<Health>) {
     let h = health(&snapshot(&s.service), s.mocap);
-    let code = if h["status"] == "ok" { StatusCode::OK } else { StatusCode::SERVICE_UNAVAILABLE };
+    let code = if h.status == crate::health::Status::Ok { StatusCode::OK } else { StatusCode::SERVICE_UNAVAILABLE };
     (code, Json(h))
 }
 
+/// Prometheus text: rates, drops, gaps, restarts, queue depths, disk free, recording bytes.
+#[utoipa::path(get, path = "/metrics", responses(
+    (status = 200, description = "Prometheus exposition format 0.0.4.", body = String, content_type = "text/plain"),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+))]
 async fn get_metrics(State(s): State<ApiState>) -> impl IntoResponse {
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], prometheus(&snapshot(&s.service), s.mocap))
 }
 
+/// This document.
+#[utoipa::path(get, path = "/openapi.json", responses(
+    (status = 200, description = "OpenAPI 3.1.", body = Object),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+))]
 async fn get_openapi() -> impl IntoResponse {
-    ([(header::CONTENT_TYPE, "application/json")], OPENAPI)
+    ([(header::CONTENT_TYPE, "application/json")], openapi_json())
 }
 
-async fn list(State(s): State<ApiState>) -> Result<impl IntoResponse, ApiError> {
+/// Every session in the output folder, oldest first.
+#[utoipa::path(get, path = "/sessions", responses(
+    (status = 200, description = "Sessions.", body = Vec<SessionInfo>),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+))]
+async fn list(State(s): State<ApiState>) -> Result<Json<Vec<SessionInfo>>, ApiError> {
     Ok(Json(s.service.list_sessions()?))
 }
 
-async fn start(State(s): State<ApiState>, headers: HeaderMap, bytes: Bytes) -> Result<impl IntoResponse, ApiError> {
+/// Start recording a session (the body may be empty).
+#[utoipa::path(post, path = "/sessions", request_body = StartRequest, responses(
+    (status = 201, description = "Recording.", body = SessionInfo),
+    (status = 400, description = "A body that does not fit, or a bad name.", body = ErrorBody),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+    (status = 409, description = "A session is being recorded already.", body = ErrorBody),
+    (status = 413, description = "A body over 64 KiB.", body = ErrorBody),
+    (status = 415, description = "A body that is not application/json.", body = ErrorBody),
+    (status = 507, description = "The disk is below its reserve, or its writes fail.", body = ErrorBody),
+))]
+async fn start(
+    State(s): State<ApiState>,
+    headers: HeaderMap,
+    bytes: Bytes,
+) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
     let req: StartRequest = parse_body(&headers, &bytes)?;
     Ok((StatusCode::CREATED, Json(s.service.start_session(req).await?)))
 }
@@ -119,22 +165,47 @@ async fn resolve(s: &ApiState, id: String) -> Result<String, ApiError> {
     Ok(id)
 }
 
-async fn one(State(s): State<ApiState>, Path(id): Path<String>) -> Result<impl IntoResponse, ApiError> {
+/// One session.
+#[utoipa::path(get, path = "/sessions/{id}", params(SessionId), responses(
+    (status = 200, description = "The session.", body = SessionInfo),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+    (status = 404, description = "No such session.", body = ErrorBody),
+    (status = 409, description = "`current`, and no session is being recorded.", body = ErrorBody),
+))]
+async fn one(State(s): State<ApiState>, Path(id): Path<String>) -> Result<Json<SessionInfo>, ApiError> {
     let id = resolve(&s, id).await?;
     Ok(Json(s.service.session_info(&id)?))
 }
 
-async fn stop(State(s): State<ApiState>, Path(id): Path<String>) -> Result<impl IntoResponse, ApiError> {
+/// Stop recording: drain every stage and close the session (it opens without recovery).
+#[utoipa::path(post, path = "/sessions/{id}/stop", params(SessionId), responses(
+    (status = 200, description = "Closed.", body = SessionInfo),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+    (status = 404, description = "No such session.", body = ErrorBody),
+    (status = 409, description = "Not being recorded.", body = ErrorBody),
+))]
+async fn stop(State(s): State<ApiState>, Path(id): Path<String>) -> Result<Json<SessionInfo>, ApiError> {
     let id = resolve(&s, id).await?;
     Ok(Json(s.service.stop_session(Some(&id), "stopped through the API").await?))
 }
 
+/// Change a session's annotations: every field given replaces the old one (null or absent:
+/// left as it is).
+#[utoipa::path(patch, path = "/sessions/{id}/annotations", params(SessionId), request_body = Annotations, responses(
+    (status = 200, description = "Annotated.", body = SessionInfo),
+    (status = 400, description = "No body, or one that does not fit.", body = ErrorBody),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+    (status = 404, description = "No such session.", body = ErrorBody),
+    (status = 409, description = "`current`, and no session is being recorded.", body = ErrorBody),
+    (status = 413, description = "A body over 64 KiB.", body = ErrorBody),
+    (status = 415, description = "A body that is not application/json.", body = ErrorBody),
+))]
 async fn annotate(
     State(s): State<ApiState>,
     Path(id): Path<String>,
     headers: HeaderMap,
     bytes: Bytes,
-) -> Result<impl IntoResponse, ApiError> {
+) -> Result<Json<SessionInfo>, ApiError> {
     // The body is required (the document says so): a PATCH without one is a client's
     // mistake, not a request to change nothing. `{}` is a valid, empty change.
     if bytes.iter().all(u8::is_ascii_whitespace) {
@@ -146,6 +217,15 @@ async fn annotate(
     let update: Annotations = parse_body(&headers, &bytes)?;
     let id = resolve(&s, id).await?;
     Ok(Json(s.service.annotate(&id, update)?))
+}
+
+/// The `{id}` of a session's path.
+#[derive(serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+#[allow(dead_code)] // Read by the document only: the handlers take `Path<String>`.
+struct SessionId {
+    /// A session id, or `current` for the one being recorded.
+    id: String,
 }
 
 /// Every client error as JSON, also those the framework answers itself (405, 413).
@@ -173,7 +253,7 @@ async fn json_errors(req: Request, next: Next) -> Response {
 }
 
 async fn not_found(req: Request) -> ApiError {
-    let endpoints: Vec<String> = ROUTES.iter().map(|(m, p)| format!("{} {p}", m.to_uppercase())).collect();
+    let endpoints: Vec<String> = routes().iter().map(|(m, p)| format!("{} {p}", m.to_uppercase())).collect();
     ApiError(
         StatusCode::NOT_FOUND,
         format!(
@@ -185,28 +265,84 @@ async fn not_found(req: Request) -> ApiError {
     )
 }
 
-/// The API's routes, as the OpenAPI document lists them (method, path).
-pub const ROUTES: &[(&str, &str)] = &[
-    ("get", "/health"),
-    ("get", "/metrics"),
-    ("get", "/openapi.json"),
-    ("get", "/sessions"),
-    ("post", "/sessions"),
-    ("get", "/sessions/{id}"),
-    ("post", "/sessions/{id}/stop"),
-    ("patch", "/sessions/{id}/annotations"),
-];
+/// The document's frame: what no handler says.
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "stretchcap capture service",
+        version = "1",
+        description = "Control API of `stretchcap serve`: start, stop, annotate and list capture sessions; health and Prometheus metrics. Bound to 127.0.0.1 by default; with a token configured, every request needs `Authorization: Bearer TOKEN`. Errors are JSON {\"error\": message}."
+    ),
+    security(("bearer" = [])),
+    modifiers(&BearerScheme)
+)]
+struct Frame;
+
+/// Adds the `bearer` security scheme the frame's `security` names.
+struct BearerScheme;
+
+impl utoipa::Modify for BearerScheme {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+        let components = doc.components.get_or_insert_with(Default::default);
+        components.add_security_scheme("bearer", SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)));
+    }
+}
+
+/// The routes with their documentation: the one list both the router and the document
+/// are made from.
+fn documented() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::with_openapi(Frame::openapi())
+        .routes(routes!(get_health))
+        .routes(routes!(get_metrics))
+        .routes(routes!(get_openapi))
+        .routes(routes!(list, start))
+        .routes(routes!(one))
+        .routes(routes!(stop))
+        .routes(routes!(annotate))
+}
+
+/// The OpenAPI 3.1 document of this API.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let mut doc = documented().split_for_parts().1;
+    start_body_is_optional(&mut doc);
+    doc
+}
+
+/// `POST /sessions` may come without a body; one that comes is a `StartRequest` object.
+/// (`utoipa` says "optional" only as `Option<T>`, which would make `null` a valid body.)
+fn start_body_is_optional(doc: &mut utoipa::openapi::OpenApi) {
+    let op = doc.paths.paths.get_mut("/sessions").and_then(|item| item.post.as_mut());
+    if let Some(utoipa::openapi::RefOr::T(body)) = op.and_then(|op| op.request_body.as_mut()) {
+        body.required = Some(utoipa::openapi::Required::False);
+    }
+}
+
+/// [`openapi`] as JSON, made once.
+pub fn openapi_json() -> &'static str {
+    static JSON: OnceLock<String> = OnceLock::new();
+    JSON.get_or_init(|| openapi().to_pretty_json().unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}")))
+}
+
+/// The API's routes as the document lists them (lowercase method, path), sorted.
+pub fn routes() -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (path, item) in &openapi().paths.paths {
+        let item = serde_json::to_value(item).unwrap_or_default();
+        for method in ["get", "put", "post", "delete", "options", "head", "patch", "trace"] {
+            if item.get(method).is_some() {
+                out.push((method.to_string(), path.clone()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
 
 /// The API.
 pub fn router(state: ApiState) -> Router {
-    Router::new()
-        .route("/health", get(get_health))
-        .route("/metrics", get(get_metrics))
-        .route("/openapi.json", get(get_openapi))
-        .route("/sessions", get(list).post(start))
-        .route("/sessions/{id}", get(one))
-        .route("/sessions/{id}/stop", post(stop))
-        .route("/sessions/{id}/annotations", patch(annotate))
+    let (routes, _) = documented().split_for_parts();
+    routes
         .fallback(not_found)
         .layer(axum::extract::DefaultBodyLimit::max(MAX_BODY))
         .layer(middleware::from_fn_with_state(state.clone(), require_token))

@@ -1,4 +1,4 @@
-//! The control API in process: its routes are the OpenAPI document's, malformed requests
+//! The control API in process: its routes are the OpenAPI document's, which is committed, malformed requests
 //! (seeded random methods, paths, headers and bodies) get a clear JSON 4xx and never crash
 //! it, the token is checked, and the disk watch closes a session at the reserve.
 
@@ -63,27 +63,70 @@ fn json(bytes: &[u8]) -> serde_json::Value {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_routes_are_those_of_the_openapi_document() {
-    let doc: serde_json::Value = serde_json::from_str(OPENAPI).unwrap();
-    let mut documented: Vec<(String, String)> = Vec::new();
-    for (path, item) in doc["paths"].as_object().unwrap() {
-        for method in item.as_object().unwrap().keys() {
-            documented.push((method.clone(), path.clone()));
-        }
-    }
-    documented.sort();
-    let mut routes: Vec<(String, String)> = ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
-    routes.sort();
-    assert_eq!(documented, routes);
-    // And every documented route is served (not the 404 fallback).
+async fn every_documented_route_is_served() {
+    let routes = routes();
+    let expected = [
+        ("get", "/health"),
+        ("get", "/metrics"),
+        ("get", "/openapi.json"),
+        ("get", "/sessions"),
+        ("get", "/sessions/{id}"),
+        ("patch", "/sessions/{id}/annotations"),
+        ("post", "/sessions"),
+        ("post", "/sessions/{id}/stop"),
+    ];
+    let expected: Vec<(String, String)> = expected.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
+    assert_eq!(routes, expected);
     let dir = tempfile::tempdir().unwrap();
     let app = router(ApiState { service: service(dir.path()).await, token: None, mocap: false });
-    for (method, path) in ROUTES {
+    for (method, path) in &routes {
         let path = path.replace("{id}", "current");
         let (status, body) = call(&app, &method.to_uppercase(), &path, &[], Vec::new()).await;
         let no_route = status == StatusCode::NOT_FOUND && String::from_utf8_lossy(&body).contains("no such endpoint");
         assert!(!no_route, "{method} {path}: {status}");
     }
+    // The document served is the generated one.
+    let (status, body) = call(&app, "GET", "/openapi.json", &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(json(&body), serde_json::from_str::<serde_json::Value>(openapi_json()).unwrap());
+}
+
+/// `docs/openapi.json` is what the handlers generate, so a change of the API shows in review.
+/// `STRETCHCAP_BLESS=1` rewrites it.
+#[test]
+fn the_committed_document_is_the_generated_one() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/openapi.json");
+    let generated = format!("{}\n", openapi_json());
+    if std::env::var_os("STRETCHCAP_BLESS").is_some() {
+        std::fs::write(&path, &generated).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "{} is not what the handlers generate; run `STRETCHCAP_BLESS=1 cargo test -p stretchcap-service --lib committed_document` and review the diff",
+        path.display()
+    );
+}
+
+#[test]
+fn the_document_carries_the_schemas_of_the_types() {
+    let doc: serde_json::Value = serde_json::from_str(openapi_json()).unwrap();
+    assert_eq!(doc["openapi"], "3.1.0");
+    let schemas = &doc["components"]["schemas"];
+    // From the types' serde attributes: unknown fields refused, options nullable.
+    assert_eq!(schemas["StartRequest"]["additionalProperties"], false, "{}", schemas["StartRequest"]);
+    assert_eq!(schemas["StartRequest"]["properties"]["name"]["pattern"], "^[A-Za-z0-9._-]{1,100}$");
+    assert!(schemas["Annotations"]["properties"]["notes"]["type"].as_array().unwrap().contains(&"null".into()));
+    let states: Vec<&str> =
+        schemas["ListedState"]["enum"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert_eq!(states, ["recording", "closed", "recovered", "interrupted"]);
+    assert!(schemas["Health"]["required"].as_array().unwrap().contains(&"sync_offset_ms".into()));
+    assert!(schemas["StageState"]["enum"].as_array().unwrap().contains(&"failed".into()));
+    assert_eq!(doc["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+    let start = &doc["paths"]["/sessions"]["post"]["requestBody"];
+    assert_eq!(start["required"], false);
+    assert_eq!(start["content"]["application/json"]["schema"]["$ref"], "#/components/schemas/StartRequest");
+    assert_eq!(doc["paths"]["/sessions/{id}/annotations"]["patch"]["requestBody"]["required"], true);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -172,7 +215,8 @@ fn random_request(rng: &mut ChaCha8Rng) -> (String, String, Vec<(String, String)
     ];
     let (method, mut path) = if rng.random_bool(0.7) {
         // A real route, its id current, made up or broken.
-        let (m, p) = ROUTES[rng.random_range(0..ROUTES.len())];
+        let routes = routes();
+        let (m, p) = &routes[rng.random_range(0..routes.len())];
         let ids = ["current", "nope", "..", "%2F", "lab-1", "%00"];
         (m.to_uppercase(), p.replace("{id}", ids[rng.random_range(0..ids.len())]))
     } else {

@@ -5,13 +5,15 @@
 //! closes it so that it opens without recovery.
 //!
 //! * [`service`]: the sessions, each a capture graph attached to the warm sources;
-//! * [`api`]: the axum control API and its OpenAPI document; [`report`]: `/health`, `/metrics`;
+//! * [`api`]: the axum control API and its OpenAPI document, generated from the handlers'
+//!   types; [`health`]: `/health`; [`report`]: the snapshot both read, and `/metrics`;
 //! * [`disk`]: the disk reserve; [`emulators`]: `[emulators]`; [`annotations`].
 
 pub mod annotations;
 pub mod api;
 pub mod disk;
 pub mod emulators;
+pub mod health;
 pub mod recover;
 pub mod report;
 pub mod service;

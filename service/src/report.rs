@@ -1,4 +1,5 @@
-//! `/metrics` (Prometheus text format) and `/health` (JSON) of the capture service.
+//! The service's numbers at one instant ([`Snapshot`]) and `/metrics` (Prometheus text
+//! format) from them; `/health` is [`crate::health`].
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -6,9 +7,6 @@ use std::fmt::Write;
 use stretchcap_actors::{MeterKind, StageState};
 
 use crate::service::Service;
-
-/// How long a source may send nothing before health calls it stale, s.
-pub const STALE_AFTER_S: f64 = 5.0;
 
 /// The service's numbers at one instant, for both endpoints.
 pub struct Snapshot {
@@ -220,60 +218,13 @@ pub fn prometheus(s: &Snapshot, mocap: bool) -> String {
     out
 }
 
-/// The `/health` document: stages, sources and sync offsets; `status` is `ok` unless a
-/// stage failed, a source cannot start or is stale, or sessions are refused.
-pub fn health(s: &Snapshot, mocap: bool) -> serde_json::Value {
-    let failed: Vec<&String> = s.stages.iter().filter(|(_, st)| **st == StageState::Failed).map(|(k, _)| k).collect();
-    let stale = |src: &str| s.data_age_s.get(src).copied().flatten().is_none_or(|a| a > STALE_AFTER_S);
-    let stale_sources: Vec<&str> =
-        ["board", "mocap"].into_iter().filter(|src| (*src == "board" || mocap) && stale(src)).collect();
-    let ok = failed.is_empty()
-        && stale_sources.is_empty()
-        && s.refusal.is_none()
-        && s.source_failures.is_empty()
-        && s.write_errors.is_empty()
-        && s.write_failure.is_none();
-    let failure = |src: &str| s.source_failures.get(src).cloned();
-    let offset = |src: &str| s.gauges.get(&format!("clock.{src}.offset_ms")).copied();
-    serde_json::json!({
-        "status": if ok { "ok" } else { "degraded" },
-        "uptime_s": s.uptime_s,
-        "recording": s.recording,
-        "refusing_sessions": s.refusal.as_ref().or(s.write_failure.as_ref()),
-        "write_errors": s.write_errors,
-        "write_failure": s.write_failure,
-        "stages": s.stages,
-        "failed_stages": failed,
-        "sources": {
-            "board": {
-                "connected": s.gauges.get("source.board.connected").copied() == Some(1.0),
-                "failed": failure("board"),
-                "last_data_age_s": s.data_age_s.get("board").copied().flatten(),
-            },
-            "mocap": {
-                "configured": mocap,
-                "failed": failure("mocap"),
-                "last_data_age_s": s.data_age_s.get("mocap").copied().flatten(),
-                "announcements": s.counters.get("source.mocap.announced").copied().unwrap_or(0.0),
-            },
-        },
-        "stale_sources": stale_sources,
-        "failed_sources": s.source_failures.keys().collect::<Vec<_>>(),
-        "sync_offset_ms": { "board": offset("board"), "mocap": offset("mocap") },
-        "disk": {
-            "free_bytes": s.gauges.get("service.disk.free_bytes"),
-            "reserve_bytes": s.gauges.get("service.disk.reserve_bytes"),
-        },
-    })
-}
-
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    #[test]
-    fn prometheus_text_has_types_and_escaped_labels() {
-        let s = Snapshot {
+    /// A snapshot with a failed stage and a failed source.
+    pub(crate) fn degraded() -> Snapshot {
+        Snapshot {
             uptime_s: 12.5,
             recording: Some("wrist-1".into()),
             refusal: None,
@@ -292,7 +243,12 @@ mod tests {
             write_errors: BTreeMap::new(),
             write_failure: None,
             http: (1, 2, 0),
-        };
+        }
+    }
+
+    #[test]
+    fn prometheus_text_has_types_and_escaped_labels() {
+        let s = degraded();
         let text = prometheus(&s, false);
         assert!(
             text.contains("stretchcap_source_failed{source=\"board\",reason=\"opening the serial port /dev/x: not \\\"there\\\"\"} 1\n"),
@@ -310,11 +266,5 @@ mod tests {
             let (_, value) = line.rsplit_once(' ').unwrap_or(("", ""));
             assert!(value.parse::<f64>().is_ok(), "{line}");
         }
-        let h = health(&s, false);
-        assert_eq!(h["status"], "degraded");
-        assert_eq!(h["failed_stages"][0], "labeler");
-        assert_eq!(h["failed_sources"][0], "board");
-        assert_eq!(h["sources"]["board"]["failed"], "opening the serial port /dev/x: not \"there\"");
-        assert_eq!(h["sync_offset_ms"]["board"], -0.5);
     }
 }

@@ -45,19 +45,33 @@ impl Refusal {
 
 pub use stretchcap_api::StartRequest;
 
+/// A session's state as the API lists it.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ListedState {
+    /// Being recorded now.
+    Recording,
+    /// Closed by a stop, the disk watch or `SIGTERM`.
+    Closed,
+    /// Closed by the service's recovery at start: the service that recorded it was killed.
+    Recovered,
+    /// Open on disk but not being recorded: it opens with recovery.
+    Interrupted,
+}
+
 /// One session as the API lists it.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, utoipa::ToSchema)]
+#[schema(as = Session)]
 pub struct SessionInfo {
     /// Its id (its directory's name).
     pub id: String,
-    /// `recording`, `closed`, `recovered` (closed by the service's recovery at start: the
-    /// service that recorded it was killed) or `interrupted` (open on disk but not being
-    /// recorded: it opens with recovery).
-    pub state: String,
+    /// Its state.
+    pub state: ListedState,
     /// Why it was closed, once closed.
     #[serde(default)]
     pub stopped_because: Option<String>,
     /// Its directory.
+    #[schema(value_type = String)]
     pub dir: PathBuf,
     /// Rows in its segments, by stream (rows still in write-ahead logs not counted).
     pub rows: BTreeMap<String, u64>,
@@ -412,14 +426,14 @@ impl Service {
         let summary = stretchcap_sessions::peek(&dir).map_err(Refusal::internal)?;
         let recording = self.live().is_some_and(|l| l.id == id);
         let state = match (recording, summary.state) {
-            (true, _) => "recording",
-            (false, SessionState::Closed) if summary.closed_by_recovery => "recovered",
-            (false, SessionState::Closed) => "closed",
-            (false, SessionState::Open) => "interrupted",
+            (true, _) => ListedState::Recording,
+            (false, SessionState::Closed) if summary.closed_by_recovery => ListedState::Recovered,
+            (false, SessionState::Closed) => ListedState::Closed,
+            (false, SessionState::Open) => ListedState::Interrupted,
         };
         Ok(SessionInfo {
             id: id.to_string(),
-            state: state.into(),
+            state,
             stopped_because: summary.stopped_because.clone(),
             rows: summary.streams.iter().map(|s| (s.name.clone(), s.rows)).collect(),
             annotations: read_annotations(&dir).map_err(Refusal::internal)?,
