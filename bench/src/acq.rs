@@ -5,6 +5,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use serde::Serialize;
 use stretchcap_actors::Pace;
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_emulators::record::record_world;
@@ -13,10 +14,41 @@ use stretchcap_sessions::{Anchors, FlushPolicy, Session};
 use stretchcap_sim::{Scenario, World, WorldParams};
 use stretchcap_stages::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_stages::replay_source::{read_raw, replay_raw};
-use stretchcap_workflows::{Context, bail};
+use stretchcap_workflows::Context;
+
+use crate::Table;
+
+/// `bench acquisition`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct AcquisitionFigures {
+    /// The scenario.
+    pub scenario: String,
+    /// Simulated seconds of the take.
+    pub seconds: f64,
+    /// The take's board rounds.
+    pub take_rounds: u64,
+    /// The take's mocap frames.
+    pub take_mocap_frames: u64,
+    /// Wall time of the replay through the graph, s.
+    pub wall_s: f64,
+    /// Mocap frames recorded per second.
+    pub mocap_frames_per_s: f64,
+    /// Board rounds recorded per second.
+    pub board_rounds_per_s: f64,
+    /// Board readings recorded per second.
+    pub readings_per_s: f64,
+    /// The mocap rate over the paper's 240 Hz.
+    pub x_mocap_240_hz: f64,
+    /// The round rate over the paper's 8 Hz.
+    pub x_board_8_hz: f64,
+    /// The lesser of the two: how many times the paper's rates the graph sustained.
+    pub x_paper: f64,
+    /// Raw serial chunks, raw datagrams and mocap frames that did not reach the session.
+    pub lost: u64,
+}
 
 /// Runs the benchmark on `seconds` of the `scenario` take.
-pub fn run(scenario: &str, seconds: f64, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<AcquisitionFigures> {
     let l = load_scenario(scenario, None)?;
     let s = Scenario::new(l.spec.clone(), &l.layout, l.mesh.clone(), 1, seconds)?;
     let dir = tempfile::tempdir()?;
@@ -52,28 +84,49 @@ pub fn run(scenario: &str, seconds: f64, out: &mut dyn std::io::Write) -> stretc
     recorded.close(stats.1).context("closing")?;
     let inspect = stretchcap_sessions::inspect(recorded.dir())?;
     let rows = |n: &str| inspect.streams.iter().find(|s| s.name == n).map_or(0, |s| s.rows);
-    if rows("raw_serial") != chunks || rows("raw_natnet") != packets || rows("mocap_frames") != packets {
-        bail!(
-            "data lost: {} of {chunks} chunks, {} of {packets} datagrams, {} mocap frames",
-            rows("raw_serial"),
-            rows("raw_natnet"),
-            rows("mocap_frames")
-        );
-    }
+    // The graph blocks on full queues instead of dropping, so nothing should be lost; what
+    // is, is counted (and the rates then overstate what was sustained).
+    let lost = chunks.saturating_sub(rows("raw_serial"))
+        + packets.saturating_sub(rows("raw_natnet"))
+        + packets.saturating_sub(rows("mocap_frames"));
     let (frames, rounds, readings) =
         (rows("mocap_frames") as f64, rows("cell_frames") as f64, rows("board_readings") as f64);
-    row!(out, "| take | wall s | mocap frames/s | × 240 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
-    row!(out, "|---|---|---|---|---|---|---|---|");
-    row!(
-        out,
-        "| {scenario} {seconds:.0} s ({} rounds, {} frames) | {wall:.2} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | 0 |",
-        summary.rounds,
-        summary.mocap_frames,
-        frames / wall,
-        frames / wall / 240.0,
-        rounds / wall,
-        rounds / wall / 8.0,
-        readings / wall
-    );
-    Ok(())
+    let (x_mocap, x_board) = (frames / wall / 240.0, rounds / wall / 8.0);
+    Ok(AcquisitionFigures {
+        scenario: scenario.to_string(),
+        seconds,
+        take_rounds: summary.rounds,
+        take_mocap_frames: summary.mocap_frames,
+        wall_s: wall,
+        mocap_frames_per_s: frames / wall,
+        board_rounds_per_s: rounds / wall,
+        readings_per_s: readings / wall,
+        x_mocap_240_hz: x_mocap,
+        x_board_8_hz: x_board,
+        x_paper: x_mocap.min(x_board),
+        lost,
+    })
+}
+
+impl Table for AcquisitionFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(out, "| take | wall s | mocap frames/s | × 240 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
+        row!(out, "|---|---|---|---|---|---|---|---|");
+        row!(
+            out,
+            "| {} {:.0} s ({} rounds, {} frames) | {:.2} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
+            self.scenario,
+            self.seconds,
+            self.take_rounds,
+            self.take_mocap_frames,
+            self.wall_s,
+            self.mocap_frames_per_s,
+            self.x_mocap_240_hz,
+            self.board_rounds_per_s,
+            self.x_board_8_hz,
+            self.readings_per_s,
+            self.lost
+        );
+        Ok(())
+    }
 }

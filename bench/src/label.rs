@@ -3,12 +3,42 @@
 
 use std::time::Instant;
 
+use serde::Serialize;
 use stretchcap_deform::TriMesh;
 use stretchcap_deform::arap::{Arap, Handle};
 use stretchcap_deform::subspace::{HandleTarget, SubspaceArap, SubspaceParams};
 use stretchcap_emulators::shipped::load_scenario;
 use stretchcap_label::{Corrections, Frame, LabelParams, Labeler, MarkerModel};
 use stretchcap_sim::{MocapEmulator, Scenario};
+
+use crate::Table;
+
+/// `bench label`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct LabelFigures {
+    /// The scenario.
+    pub scenario: String,
+    /// Mocap frames labeled.
+    pub frames: usize,
+    /// Markers of the sensor.
+    pub markers: usize,
+    /// Distinct track ids in the take.
+    pub track_ids: usize,
+    /// Pieces the labeler cut the tracks into.
+    pub pieces: usize,
+    /// The labeler's set-up, s.
+    pub setup_s: f64,
+    /// Labeling the take, s.
+    pub labeling_s: f64,
+    /// Elastic proxies solved.
+    pub proxies: usize,
+    /// Matrix factorizations.
+    pub factorizations: usize,
+    /// Marker observations labeled as the truth has them, %.
+    pub right_percent: f64,
+    /// Marker observations labeled otherwise, %.
+    pub wrong_percent: f64,
+}
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -21,8 +51,7 @@ pub fn label(
     dropouts_per_min: f64,
     seed: u64,
     verbose: bool,
-    out: &mut dyn std::io::Write,
-) -> stretchcap_workflows::Result<()> {
+) -> stretchcap_workflows::Result<LabelFigures> {
     let l = load_scenario(name, None)?;
     let mut spec = l.spec.clone();
     spec.mocap.dropouts_per_min = dropouts_per_min;
@@ -89,27 +118,104 @@ pub fn label(
             }
         }
     }
-    row!(
-        out,
-        "| scenario | frames | markers | track ids | pieces | set-up (s) | labeling (s) | proxies | factorizations | right | wrong |"
-    );
-    row!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
-    row!(
-        out,
-        "| {name} | {n_frames} | {} | {} | {} | {setup:.2} | {run:.2} | {} | {} | {:.3} % | {:.3} % |",
-        s.marker_vertices.len(),
-        tracks.len(),
-        labeling.pieces.len(),
-        labeling.proxies,
-        labeling.factorizations,
-        100.0 * right as f64 / marker_obs.max(1) as f64,
-        100.0 * wrong as f64 / marker_obs.max(1) as f64,
-    );
-    Ok(())
+    Ok(LabelFigures {
+        scenario: name.to_string(),
+        frames: n_frames,
+        markers: s.marker_vertices.len(),
+        track_ids: tracks.len(),
+        pieces: labeling.pieces.len(),
+        setup_s: setup,
+        labeling_s: run,
+        proxies: labeling.proxies,
+        factorizations: labeling.factorizations,
+        right_percent: 100.0 * right as f64 / marker_obs.max(1) as f64,
+        wrong_percent: 100.0 * wrong as f64 / marker_obs.max(1) as f64,
+    })
+}
+
+impl Table for LabelFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(
+            out,
+            "| scenario | frames | markers | track ids | pieces | set-up (s) | labeling (s) | proxies | factorizations | right | wrong |"
+        );
+        row!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
+        row!(
+            out,
+            "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {} | {} | {:.3} % | {:.3} % |",
+            self.scenario,
+            self.frames,
+            self.markers,
+            self.track_ids,
+            self.pieces,
+            self.setup_s,
+            self.labeling_s,
+            self.proxies,
+            self.factorizations,
+            self.right_percent,
+            self.wrong_percent,
+        );
+        Ok(())
+    }
+}
+
+/// `bench deform`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeformFigures {
+    /// The scenario.
+    pub scenario: String,
+    /// Local–global iterations per solve.
+    pub iterations: usize,
+    /// One row per method.
+    pub methods: Vec<DeformMethod>,
+}
+
+/// One method of `bench deform`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeformMethod {
+    /// The method and its size.
+    pub method: String,
+    /// Set-up, ms.
+    pub setup_ms: f64,
+    /// The first solve, ms.
+    pub first_solve_ms: f64,
+    /// The same handle set again, warm-started, ms.
+    pub same_set_ms: f64,
+    /// A new handle set (every other handle), ms.
+    pub new_set_ms: f64,
+    /// Mean distance from the simulator's skin over the vertices, mm.
+    pub mean_error_mm: f64,
+    /// Largest distance from the simulator's skin, mm.
+    pub max_error_mm: f64,
+}
+
+impl Table for DeformFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(
+            out,
+            "| method | set-up (ms) | first solve, {} it. (ms) | same set again (ms) | new set: 11 handles (ms) | mean / max error, 21 handles (mm) |",
+            self.iterations
+        );
+        row!(out, "|---|---|---|---|---|---|");
+        for m in &self.methods {
+            row!(
+                out,
+                "| {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} |",
+                m.method,
+                m.setup_ms,
+                m.first_solve_ms,
+                m.same_set_ms,
+                m.new_set_ms,
+                m.mean_error_mm,
+                m.max_error_mm
+            );
+        }
+        Ok(())
+    }
 }
 
 /// Runs `bench deform`.
-pub fn deform(name: &str, iterations: usize, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+pub fn deform(name: &str, iterations: usize) -> stretchcap_workflows::Result<DeformFigures> {
     let l = load_scenario(name, None)?;
     let s = Scenario::new(l.spec.clone(), &l.layout, l.mesh.clone(), 3, 20.0)?;
     let mesh = TriMesh::new(s.mesh.rest.clone(), s.mesh.triangles.clone())?;
@@ -127,11 +233,7 @@ pub fn deform(name: &str, iterations: usize, out: &mut dyn std::io::Write) -> st
         let d: Vec<f64> = x.iter().zip(&bent).map(|(a, b)| dist(*a, *b)).collect();
         (d.iter().sum::<f64>() / d.len() as f64, d.iter().copied().fold(0.0, f64::max))
     };
-    row!(
-        out,
-        "| method | set-up (ms) | first solve, {iterations} it. (ms) | same set again (ms) | new set: 11 handles (ms) | mean / max error, 21 handles (mm) |"
-    );
-    row!(out, "|---|---|---|---|---|---|");
+    let mut methods = Vec::new();
     let t = Instant::now();
     let mut arap = Arap::new(&mesh);
     let setup = t.elapsed().as_secs_f64() * 1e3;
@@ -145,11 +247,15 @@ pub fn deform(name: &str, iterations: usize, out: &mut dyn std::io::Write) -> st
     arap.solve(&some, Some(&first.positions), iterations)?;
     let new_set = t.elapsed().as_secs_f64() * 1e3;
     let (mean, max) = err(&first.positions);
-    row!(
-        out,
-        "| ARAP, {} vertices | {setup:.1} | {first_ms:.1} | {again:.1} | {new_set:.1} | {mean:.2} / {max:.2} |",
-        mesh.len()
-    );
+    methods.push(DeformMethod {
+        method: format!("ARAP, {} vertices", mesh.len()),
+        setup_ms: setup,
+        first_solve_ms: first_ms,
+        same_set_ms: again,
+        new_set_ms: new_set,
+        mean_error_mm: mean,
+        max_error_mm: max,
+    });
     let t = Instant::now();
     let mut model = SubspaceArap::new(&mesh, markers, SubspaceParams::default())?;
     let setup = t.elapsed().as_secs_f64() * 1e3;
@@ -169,11 +275,14 @@ pub fn deform(name: &str, iterations: usize, out: &mut dyn std::io::Write) -> st
     let _ = model.positions(&half_sol.transforms);
     let new_set = t.elapsed().as_secs_f64() * 1e3;
     let (mean, max) = err(&x);
-    row!(
-        out,
-        "| subspace ARAP, {} handles, {} clusters | {setup:.1} | {first_ms:.2} | {again:.2} | {new_set:.2} | {mean:.2} / {max:.2} |",
-        markers.len(),
-        SubspaceParams::default().clusters
-    );
-    Ok(())
+    methods.push(DeformMethod {
+        method: format!("subspace ARAP, {} handles, {} clusters", markers.len(), SubspaceParams::default().clusters),
+        setup_ms: setup,
+        first_solve_ms: first_ms,
+        same_set_ms: again,
+        new_set_ms: new_set,
+        mean_error_mm: mean,
+        max_error_mm: max,
+    });
+    Ok(DeformFigures { scenario: name.to_string(), iterations, methods })
 }

@@ -1,7 +1,8 @@
 //! The benchmarks behind `stretchcap bench`, whose figures go into `docs/`: each measures
-//! and writes its Markdown table to the writer it is given (the binary gives stdout).
+//! and returns its figures as a typed value, which serializes as the bench's `--json` and
+//! writes itself as the Markdown table of `docs/benchmarks.md` ([`Table`]).
 
-/// Writes one line of a bench's report to its writer, failing the bench if it cannot.
+/// Writes one line of a bench's table to its writer.
 macro_rules! row {
     ($out:expr) => {
         writeln!($out)?
@@ -17,11 +18,41 @@ mod live;
 mod sim;
 mod train;
 
-pub use acq::run as acquisition;
-pub use label::{deform, label};
-pub use live::{Args as LiveArgs, run as live};
-pub use sim::run as sim;
-pub use train::{Args as TrainArgs, run as train};
+pub use acq::{AcquisitionFigures, run as acquisition};
+pub use label::{DeformFigures, DeformMethod, LabelFigures, deform, label};
+pub use live::{Args as LiveArgs, LiveFigures, LiveModel, TotalMs, run as live};
+pub use sim::{SimFigures, SimScenario, run as sim};
+pub use train::{Args as TrainArgs, TrainFigures, run as train};
+
+use serde::Serialize;
+
+/// A bench's figures as the Markdown table (and notes) that `docs/benchmarks.md` shows.
+pub trait Table {
+    /// Writes the table.
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()>;
+}
+
+/// The process's peak resident memory so far, MB (`VmHWM` of `/proc/self/status`; `None`
+/// where there is no such file).
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0 / 1e6)
+}
+
+/// What `bench ... --json` prints: the bench's figures and the process's peak resident
+/// memory at its end.
+#[derive(Debug, Serialize)]
+pub struct Reported<T> {
+    /// The bench's name (`store`, `live`, ...).
+    pub bench: &'static str,
+    /// Peak resident memory of the process, MB.
+    pub peak_rss_mb: Option<f64>,
+    /// The figures.
+    #[serde(flatten)]
+    pub figures: T,
+}
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -61,14 +92,38 @@ fn dir_size(dir: &std::path::Path) -> u64 {
         .sum()
 }
 
+/// `bench store`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct StoreFigures {
+    /// Rows written.
+    pub rows: u64,
+    /// Markers per row.
+    pub markers: i32,
+    /// The flush policy: rows per flush.
+    pub flush_rows: usize,
+    /// The flush policy: the longest time between flushes, ms.
+    pub flush_interval_ms: u64,
+    /// The flush policy: rows per Parquet segment.
+    pub segment_rows: u64,
+    /// Rows written per second.
+    pub write_rows_per_s: f64,
+    /// Arrow IPC written per second, MB/s.
+    pub write_arrow_mb_per_s: f64,
+    /// fsyncs of the write-ahead log.
+    pub fsyncs: u64,
+    /// Parquet segments written.
+    pub segments: u64,
+    /// The session's size on disk, MB.
+    pub on_disk_mb: f64,
+    /// Rows read back per second.
+    pub read_rows_per_s: f64,
+    /// Write rate over the paper's 240 Hz mocap stream.
+    pub x_mocap_240_hz: f64,
+}
+
 /// `bench store`: sustained write throughput of the session store for `rows` mocap rows of
 /// `markers` markers, into `dir` (kept) or a temporary folder (removed after).
-pub fn store(
-    rows: u64,
-    markers: i32,
-    dir: Option<PathBuf>,
-    out: &mut dyn std::io::Write,
-) -> stretchcap_workflows::Result<()> {
+pub fn store(rows: u64, markers: i32, dir: Option<PathBuf>) -> stretchcap_workflows::Result<StoreFigures> {
     let keep = dir.is_some();
     let dir =
         dir.unwrap_or_else(|| std::env::temp_dir().join(format!("stretchcap-bench-store-{}", std::process::id())));
@@ -95,48 +150,94 @@ pub fn store(
         StreamReader::<MocapFrame>::open(&dir)?.map(|b| b.map(|v| v.len())).sum::<Result<usize, _>>()?;
     let read_elapsed = read_start.elapsed().as_secs_f64();
     stretchcap_workflows::ensure!(read_back as u64 == rows, "read back {read_back} rows of {rows}");
-    let arrow_mb = stats.bytes as f64 / 1e6;
-    row!(
-        out,
-        "| rows | markers/row | flush policy | write rows/s | Arrow MB/s | fsyncs | segments | Parquet on disk | read rows/s |"
-    );
-    row!(out, "|---|---|---|---|---|---|---|---|---|");
-    row!(
-        out,
-        "| {rows} | {markers} | {} rows / {} ms, segment {} rows | {:.0} | {:.1} | {} | {} | {:.1} MB | {:.0} |",
-        policy.rows,
-        policy.interval_ms,
-        policy.segment_rows,
-        rows as f64 / elapsed,
-        arrow_mb / elapsed,
-        stats.flushes,
-        stats.segments,
-        on_disk as f64 / 1e6,
-        rows as f64 / read_elapsed,
-    );
-    row!(out, "(paper's mocap rate: 240 frames/s, so the store sustains {:.0}x it)", rows as f64 / elapsed / 240.0);
     if !keep {
         std::fs::remove_dir_all(&dir).ok();
     }
-    Ok(())
+    Ok(StoreFigures {
+        rows,
+        markers,
+        flush_rows: policy.rows,
+        flush_interval_ms: policy.interval_ms,
+        segment_rows: policy.segment_rows,
+        write_rows_per_s: rows as f64 / elapsed,
+        write_arrow_mb_per_s: stats.bytes as f64 / 1e6 / elapsed,
+        fsyncs: stats.flushes,
+        segments: stats.segments,
+        on_disk_mb: on_disk as f64 / 1e6,
+        read_rows_per_s: rows as f64 / read_elapsed,
+        x_mocap_240_hz: rows as f64 / elapsed / 240.0,
+    })
+}
+
+impl Table for StoreFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(
+            out,
+            "| rows | markers/row | flush policy | write rows/s | Arrow MB/s | fsyncs | segments | Parquet on disk | read rows/s |"
+        );
+        row!(out, "|---|---|---|---|---|---|---|---|---|");
+        row!(
+            out,
+            "| {} | {} | {} rows / {} ms, segment {} rows | {:.0} | {:.1} | {} | {} | {:.1} MB | {:.0} |",
+            self.rows,
+            self.markers,
+            self.flush_rows,
+            self.flush_interval_ms,
+            self.segment_rows,
+            self.write_rows_per_s,
+            self.write_arrow_mb_per_s,
+            self.fsyncs,
+            self.segments,
+            self.on_disk_mb,
+            self.read_rows_per_s,
+        );
+        row!(out, "(paper's mocap rate: 240 frames/s, so the store sustains {:.0}x it)", self.x_mocap_240_hz);
+        Ok(())
+    }
+}
+
+/// `bench sensor`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorFigures {
+    /// Measurement noise per combination reading, pF.
+    pub sigma_pf: f64,
+    /// Noisy rounds per layout.
+    pub rounds: usize,
+    /// RNG seed.
+    pub seed: u64,
+    /// One row per layout.
+    pub layouts: Vec<SensorLayout>,
+}
+
+/// One layout of `bench sensor`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorLayout {
+    /// The layout's name.
+    pub layout: String,
+    /// Cells.
+    pub cells: usize,
+    /// Rows of M^I.
+    pub rows_mandatory: usize,
+    /// Rows of M^II.
+    pub rows_extra: usize,
+    /// Condition number of M^I.
+    pub cond_mandatory: f64,
+    /// Condition number of M^I + M^II.
+    pub cond_full: f64,
+    /// RMS cell error with M^I alone, pF.
+    pub rms_mandatory_pf: f64,
+    /// RMS cell error with M^I + M^II, pF.
+    pub rms_full_pf: f64,
+    /// Solve time per frame (M^I + M^II), µs.
+    pub solve_us: f64,
 }
 
 /// `bench sensor`: the readout on each layout file, `rounds` noisy rounds of `sigma` pF.
-pub fn sensor(
-    layouts: &[String],
-    sigma: f64,
-    rounds: usize,
-    seed: u64,
-    out: &mut dyn std::io::Write,
-) -> stretchcap_workflows::Result<()> {
+pub fn sensor(layouts: &[String], sigma: f64, rounds: usize, seed: u64) -> stretchcap_workflows::Result<SensorFigures> {
     use rand::{Rng, SeedableRng};
     use rand_distr::StandardNormal;
     use stretchcap_sensor::{CellSolver, Readout, physics};
-    row!(
-        out,
-        "| layout | cells | rows M^I + M^II | cond(M^I) | cond(M) | RMS cell error M^I | RMS cell error M^I+M^II | solve µs/frame |"
-    );
-    row!(out, "|---|---|---|---|---|---|---|---|");
+    let mut rows = Vec::new();
     for file in layouts {
         let layout = {
             let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
@@ -167,23 +268,50 @@ pub fn sensor(
             rms.push((sum / (rounds * layout.cells.len()) as f64).sqrt());
             timing = solve_s / rounds as f64;
         }
+        rows.push(SensorLayout {
+            layout: layout.name.clone(),
+            cells: layout.cells.len(),
+            rows_mandatory: full.rows_mandatory(),
+            rows_extra: full.rows_extra(),
+            cond_mandatory: conds[0],
+            cond_full: conds[1],
+            rms_mandatory_pf: rms[0],
+            rms_full_pf: rms[1],
+            solve_us: timing * 1e6,
+        });
+    }
+    Ok(SensorFigures { sigma_pf: sigma, rounds, seed, layouts: rows })
+}
+
+impl Table for SensorFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
         row!(
             out,
-            "| {} | {} | {} + {} | {:.1} | {:.2} | {:.4} pF | {:.4} pF | {:.1} |",
-            layout.name,
-            layout.cells.len(),
-            full.rows_mandatory(),
-            full.rows_extra(),
-            conds[0],
-            conds[1],
-            rms[0],
-            rms[1],
-            timing * 1e6
+            "| layout | cells | rows M^I + M^II | cond(M^I) | cond(M) | RMS cell error M^I | RMS cell error M^I+M^II | solve µs/frame |"
         );
+        row!(out, "|---|---|---|---|---|---|---|---|");
+        for r in &self.layouts {
+            row!(
+                out,
+                "| {} | {} | {} + {} | {:.1} | {:.2} | {:.4} pF | {:.4} pF | {:.1} |",
+                r.layout,
+                r.cells,
+                r.rows_mandatory,
+                r.rows_extra,
+                r.cond_mandatory,
+                r.cond_full,
+                r.rms_mandatory_pf,
+                r.rms_full_pf,
+                r.solve_us
+            );
+        }
+        row!(
+            out,
+            "(σ = {} pF per reading, {} rounds per layout, seed {}; cells at 1–4x their rest capacitance)",
+            self.sigma_pf,
+            self.rounds,
+            self.seed
+        );
+        Ok(())
     }
-    row!(
-        out,
-        "(σ = {sigma} pF per reading, {rounds} rounds per layout, seed {seed}; cells at 1–4x their rest capacitance)"
-    );
-    Ok(())
 }

@@ -14,7 +14,73 @@ use stretchcap_learn::{Dataset, LinearRegression, MlpConfig, MlpTrainer, Regress
 use stretchcap_reconstruct::{ReconstructParams, Reconstructor};
 use stretchcap_stages::label_take::marker_model;
 
+use serde::Serialize;
 use stretchcap_workflows::quantile::quantile;
+
+use crate::Table;
+
+/// `bench live`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct LiveFigures {
+    /// The layout's name.
+    pub layout: String,
+    /// Cells.
+    pub cells: usize,
+    /// Markers.
+    pub markers: usize,
+    /// Vertices of the mesh deformed.
+    pub mesh_vertices: usize,
+    /// Threads of the pool.
+    pub threads: usize,
+    /// Read bandwidth from DRAM (512 MB), one thread, GB/s.
+    pub read_gb_s_dram_one_thread: f64,
+    /// Read bandwidth from DRAM, every thread, GB/s.
+    pub read_gb_s_dram: f64,
+    /// Read bandwidth of a 43 MB buffer read again and again, one thread, GB/s.
+    pub read_gb_s_cached_one_thread: f64,
+    /// Read bandwidth of that buffer, every thread, GB/s.
+    pub read_gb_s_cached: f64,
+    /// Frames timed per model.
+    pub frames: usize,
+    /// One row per model.
+    pub models: Vec<LiveModel>,
+}
+
+/// One model of `bench live`.
+#[derive(Debug, Clone, Serialize)]
+pub struct LiveModel {
+    /// `MLP 2048,...` or `linear`.
+    pub name: String,
+    /// Hidden widths (empty for the linear model).
+    pub hidden: Vec<usize>,
+    /// Weights, MB of f32.
+    pub weights_mb: f64,
+    /// The least time a prediction can take, reading every weight once from DRAM, ms.
+    pub floor_dram_ms: f64,
+    /// The same from the cached buffer's bandwidth, ms.
+    pub floor_cache_ms: f64,
+    /// Prediction, median, ms.
+    pub predict_ms_median: f64,
+    /// The median prediction over the DRAM floor.
+    pub predict_over_floor: f64,
+    /// The mesh's deformation, median, ms.
+    pub deform_ms_median: f64,
+    /// Prediction + deformation, ms.
+    pub total_ms: TotalMs,
+}
+
+/// Quantiles of a frame's total time, ms.
+#[derive(Debug, Clone, Serialize)]
+pub struct TotalMs {
+    /// Median.
+    pub median: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// The slowest frame.
+    pub max: f64,
+}
 
 /// Arguments of `bench live`.
 #[derive(Debug)]
@@ -68,38 +134,28 @@ fn synthetic(cells: usize, markers: usize, rows: usize) -> stretchcap_workflows:
 }
 
 /// Runs `bench live`.
-pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
     let loaded = load_scenario(&a.scenario, None)?;
     let model = marker_model(&loaded.layout, None)?;
     let (cells, markers) = (loaded.layout.cells.len(), model.marker_vertices.len());
     let (one, all) = read_bandwidth(512 << 20);
     let (cached_one, cached_all) = read_bandwidth(43 << 20);
-    row!(
-        out,
-        "{}: {cells} cells, {markers} markers, {} mesh vertices; read bandwidth from DRAM (512 MB) {one:.1} GB/s on one thread, {all:.1} GB/s on {threads}; of a 43 MB buffer read again and again {cached_one:.1} / {cached_all:.1} GB/s",
-        loaded.layout.name,
-        model.mesh.len(),
-        threads = rayon::current_num_threads()
-    );
-    row!(
-        out,
-        "| model | weights (MB) | floor from DRAM / from cache (ms) | predict median (ms) | of the DRAM floor | deform median (ms) | total median / p90 / p99 / max (ms) |"
-    );
-    row!(out, "|---|---:|---:|---:|---:|---:|---|");
     let data = synthetic(cells, markers, 600)?;
     let (train, validation) = data.split_by_time(0.2)?;
-    let mut models: Vec<(String, Regressor, usize)> = Vec::new();
+    let mut models: Vec<(String, Vec<usize>, Regressor, usize)> = Vec::new();
     for size in a.sizes.split('/').filter(|s| !s.is_empty()) {
         let hidden: Vec<usize> = size.split(',').map(str::parse).collect::<Result<_, _>>()?;
         let config = MlpConfig { hidden: hidden.clone(), max_epochs: 1, ..MlpConfig::default() };
         let params = config.parameters(cells, 3 * markers);
         let mut trainer = MlpTrainer::new(&train, &validation, config)?;
         trainer.run_epoch()?;
-        models.push((format!("MLP {size}"), Regressor::Mlp(trainer.finish()?), params));
+        models.push((format!("MLP {size}"), hidden, Regressor::Mlp(trainer.finish()?), params));
     }
-    models.push(("linear".into(), Regressor::Linear(LinearRegression::fit(&train, 0.0)?), (cells + 1) * 3 * markers));
+    let linear = Regressor::Linear(LinearRegression::fit(&train, 0.0)?);
+    models.push(("linear".into(), Vec::new(), linear, (cells + 1) * 3 * markers));
+    let mut rows = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    for (name, regressor, params) in models {
+    for (name, hidden, regressor, params) in models {
         let mut r =
             Reconstructor::new(Arc::new(regressor), &model.mesh, &model.marker_vertices, ReconstructParams::default())?;
         let (mut predict, mut deform, mut total) = (Vec::new(), Vec::new(), Vec::new());
@@ -124,16 +180,75 @@ pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Resul
         let floor = mb * 1e6 / (all * 1e9) * 1e3;
         let floor_cached = mb * 1e6 / (cached_all * 1e9) * 1e3;
         let p = quantile(&predict, 0.5);
+        rows.push(LiveModel {
+            name,
+            hidden,
+            weights_mb: mb,
+            floor_dram_ms: floor,
+            floor_cache_ms: floor_cached,
+            predict_ms_median: p,
+            predict_over_floor: p / floor,
+            deform_ms_median: quantile(&deform, 0.5),
+            total_ms: TotalMs {
+                median: quantile(&total, 0.5),
+                p90: quantile(&total, 0.9),
+                p99: quantile(&total, 0.99),
+                max: total.last().copied().unwrap_or(f64::NAN),
+            },
+        });
+    }
+    Ok(LiveFigures {
+        layout: loaded.layout.name.clone(),
+        cells,
+        markers,
+        mesh_vertices: model.mesh.len(),
+        threads: rayon::current_num_threads(),
+        read_gb_s_dram_one_thread: one,
+        read_gb_s_dram: all,
+        read_gb_s_cached_one_thread: cached_one,
+        read_gb_s_cached: cached_all,
+        frames: a.frames,
+        models: rows,
+    })
+}
+
+impl Table for LiveFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
         row!(
             out,
-            "| {name} | {mb:.2} | {floor:.3} / {floor_cached:.3} | {p:.3} | {:.1}× | {:.2} | {:.2} / {:.2} / {:.2} / {:.2} |",
-            p / floor,
-            quantile(&deform, 0.5),
-            quantile(&total, 0.5),
-            quantile(&total, 0.9),
-            quantile(&total, 0.99),
-            total.last().copied().unwrap_or(f64::NAN)
+            "{}: {} cells, {} markers, {} mesh vertices; read bandwidth from DRAM (512 MB) {:.1} GB/s on one thread, {:.1} GB/s on {}; of a 43 MB buffer read again and again {:.1} / {:.1} GB/s",
+            self.layout,
+            self.cells,
+            self.markers,
+            self.mesh_vertices,
+            self.read_gb_s_dram_one_thread,
+            self.read_gb_s_dram,
+            self.threads,
+            self.read_gb_s_cached_one_thread,
+            self.read_gb_s_cached
         );
+        row!(
+            out,
+            "| model | weights (MB) | floor from DRAM / from cache (ms) | predict median (ms) | of the DRAM floor | deform median (ms) | total median / p90 / p99 / max (ms) |"
+        );
+        row!(out, "|---|---:|---:|---:|---:|---:|---|");
+        for m in &self.models {
+            row!(
+                out,
+                "| {} | {:.2} | {:.3} / {:.3} | {:.3} | {:.1}× | {:.2} | {:.2} / {:.2} / {:.2} / {:.2} |",
+                m.name,
+                m.weights_mb,
+                m.floor_dram_ms,
+                m.floor_cache_ms,
+                m.predict_ms_median,
+                m.predict_over_floor,
+                m.deform_ms_median,
+                m.total_ms.median,
+                m.total_ms.p90,
+                m.total_ms.p99,
+                m.total_ms.max
+            );
+        }
+        Ok(())
     }
-    Ok(())
 }

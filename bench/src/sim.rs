@@ -3,11 +3,42 @@
 
 use std::time::Instant;
 
+use serde::Serialize;
 use stretchcap_emulators::record::record_world;
 use stretchcap_emulators::shipped::{SCENARIOS, load_scenario};
 use stretchcap_sessions::{Anchors, FlushPolicy, Session};
 use stretchcap_sim::{Scenario, World, WorldParams};
 use stretchcap_workflows::Context;
+
+use crate::Table;
+
+/// `bench sim`'s figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimFigures {
+    /// Simulated seconds per scenario.
+    pub seconds: f64,
+    /// Seed.
+    pub seed: u64,
+    /// One row per scenario.
+    pub scenarios: Vec<SimScenario>,
+}
+
+/// One scenario of `bench sim`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimScenario {
+    /// The scenario.
+    pub scenario: String,
+    /// Its layout's file stem.
+    pub layout: String,
+    /// Vertices of its mesh.
+    pub mesh_vertices: usize,
+    /// Events of the world over the take.
+    pub events: usize,
+    /// Simulated seconds per wall second, the world alone.
+    pub world_x_real_time: f64,
+    /// Simulated seconds per wall second, recorded into a session.
+    pub recorded_x_real_time: f64,
+}
 
 fn world(name: &str, seconds: f64, seed: u64) -> stretchcap_workflows::Result<World> {
     let l = load_scenario(name, None)?;
@@ -16,19 +47,10 @@ fn world(name: &str, seconds: f64, seed: u64) -> stretchcap_workflows::Result<Wo
 }
 
 /// Runs the benchmark over `scenarios` (all shipped ones if empty), `seconds` each.
-pub fn run(
-    scenarios: &[String],
-    seconds: f64,
-    seed: u64,
-    out: &mut dyn std::io::Write,
-) -> stretchcap_workflows::Result<()> {
+pub fn run(scenarios: &[String], seconds: f64, seed: u64) -> stretchcap_workflows::Result<SimFigures> {
     let names: Vec<String> =
         if scenarios.is_empty() { SCENARIOS.iter().map(|s| s.0.to_string()).collect() } else { scenarios.to_vec() };
-    row!(
-        out,
-        "| scenario | layout | mesh vertices | events | world only (sim s / wall s) | recorded to a session (sim s / wall s) |"
-    );
-    row!(out, "|---|---|---|---|---|---|");
+    let mut rows = Vec::new();
     for name in &names {
         let w = world(name, seconds, seed)?;
         let (layout, vertices) = (w.scenario().spec.layout.clone(), w.scenario().mesh.rest.len());
@@ -49,7 +71,37 @@ pub fn run(
         let recorded = seconds / t1.elapsed().as_secs_f64();
         let layout =
             std::path::Path::new(&layout).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(layout);
-        row!(out, "| {name} | {layout} | {vertices} | {events} | {bare:.1} | {recorded:.1} |");
+        rows.push(SimScenario {
+            scenario: name.clone(),
+            layout,
+            mesh_vertices: vertices,
+            events,
+            world_x_real_time: bare,
+            recorded_x_real_time: recorded,
+        });
     }
-    Ok(())
+    Ok(SimFigures { seconds, seed, scenarios: rows })
+}
+
+impl Table for SimFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(
+            out,
+            "| scenario | layout | mesh vertices | events | world only (sim s / wall s) | recorded to a session (sim s / wall s) |"
+        );
+        row!(out, "|---|---|---|---|---|---|");
+        for r in &self.scenarios {
+            row!(
+                out,
+                "| {} | {} | {} | {} | {:.1} | {:.1} |",
+                r.scenario,
+                r.layout,
+                r.mesh_vertices,
+                r.events,
+                r.world_x_real_time,
+                r.recorded_x_real_time
+            );
+        }
+        Ok(())
+    }
 }

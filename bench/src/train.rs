@@ -11,7 +11,55 @@ use rand_chacha::ChaCha8Rng;
 use stretchcap_learn::mlp::{Adam, Mlp};
 use stretchcap_learn::{Dataset, MlpConfig, MlpTrainer};
 
+use serde::Serialize;
 use stretchcap_workflows::quantile::quantile;
+
+use crate::Table;
+
+/// `bench train`'s figures (times of the MLP's training step are medians over the steps).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainFigures {
+    /// Inputs (cells).
+    pub cells: usize,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Outputs (3 per marker).
+    pub outputs: usize,
+    /// Trainable parameters.
+    pub parameters: usize,
+    /// Rows per batch.
+    pub batch: usize,
+    /// Threads of the pool.
+    pub threads: usize,
+    /// Steps timed.
+    pub steps: usize,
+    /// Forward + backward of one batch, ms (median).
+    pub forward_backward_ms: f64,
+    /// The fused Adam update, ms (median).
+    pub fused_adam_ms: f64,
+    /// candle-nn's AdamW update, ms (median), for comparison.
+    pub candle_adamw_ms: f64,
+    /// Forward + backward + the fused Adam, ms (median of the per-step sums).
+    pub step_ms: f64,
+    /// A whole epoch through the trainer (batching, shuffling, validation), s.
+    pub epoch_s: f64,
+    /// Training rows of the epoch.
+    pub epoch_train_rows: usize,
+    /// Steps of the epoch.
+    pub epoch_steps: u64,
+    /// Validation rows of the epoch.
+    pub epoch_validation_rows: usize,
+    /// Batch-1 inference in evaluation mode, ms: median.
+    pub infer_ms_median: f64,
+    /// Batch-1 inference, ms: 95th percentile.
+    pub infer_ms_p95: f64,
+    /// Batch-1 inference, ms: the slowest call.
+    pub infer_ms_max: f64,
+    /// Batch-1 calls timed.
+    pub infer_calls: usize,
+    /// Weights read per second at the median inference, GB/s.
+    pub infer_weights_gb_per_s: f64,
+}
 
 /// Arguments of `bench train`.
 #[derive(Debug)]
@@ -52,20 +100,16 @@ fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    quantile(&v, 0.5)
+}
+
 /// Runs `bench train`.
-pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Result<()> {
+pub fn run(a: Args) -> stretchcap_workflows::Result<TrainFigures> {
     let config = MlpConfig { hidden: a.hidden.clone(), ..MlpConfig::default() };
     let outputs = 3 * a.markers;
     let params = config.parameters(a.cells, outputs);
-    row!(
-        out,
-        "MLP {} → {:?} → {outputs}: {params} parameters ({:.1} MB of f32), batch {}, {} threads",
-        a.cells,
-        a.hidden,
-        params as f64 * 4.0 / 1e6,
-        config.batch_size,
-        rayon::current_num_threads()
-    );
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let batch: Vec<f32> = (0..config.batch_size * a.cells).map(|_| rng.random_range(-1.0..1.0)).collect();
     let target: Vec<f32> = (0..config.batch_size * outputs).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -101,11 +145,7 @@ pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Resul
             opt_candle.push(ms(t_candle));
         }
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let (f, o, c) = (mean(&fb), mean(&opt_fused), mean(&opt_candle));
-    row!(out, "forward + backward: {f:.1} ms per step");
-    row!(out, "fused Adam step:    {o:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * o / (f + o), f + o);
-    row!(out, "candle-nn AdamW:    {c:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * c / (f + c), f + c);
+    let steps: Vec<f64> = fb.iter().zip(&opt_fused).map(|(f, o)| f + o).collect();
 
     // A whole epoch through the trainer (batching, shuffling, validation of 15 %).
     let data = synthetic(a.rows, a.cells, a.markers)?;
@@ -113,14 +153,7 @@ pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Resul
     let mut trainer = MlpTrainer::new(&train, &validation, MlpConfig { max_epochs: 1, ..config.clone() })?;
     let t = Instant::now();
     let r = trainer.run_epoch()?;
-    row!(
-        out,
-        "epoch: {:.1} s for {} training rows ({} steps) and {} validation rows",
-        t.elapsed().as_secs_f64(),
-        train.len(),
-        r.steps,
-        validation.len()
-    );
+    let epoch_s = t.elapsed().as_secs_f64();
 
     // Batch-1 inference in evaluation mode.
     let model = trainer.finish()?;
@@ -136,15 +169,67 @@ pub fn run(a: Args, out: &mut dyn std::io::Write) -> stretchcap_workflows::Resul
         }
     }
     lat.sort_by(f64::total_cmp);
-    let bytes = params as f64 * 4.0;
     let med = quantile(&lat, 0.5);
-    row!(
-        out,
-        "batch-1 inference: median {med:.2} ms, p95 {:.2} ms, max {:.2} ms over {} calls ({:.1} GB/s of weights read at the median)",
-        quantile(&lat, 0.95),
-        lat.last().copied().unwrap_or(0.0),
-        lat.len(),
-        bytes / (med * 1e-3) / 1e9
-    );
-    Ok(())
+    Ok(TrainFigures {
+        cells: a.cells,
+        hidden: a.hidden,
+        outputs,
+        parameters: params,
+        batch: config.batch_size,
+        threads: rayon::current_num_threads(),
+        steps: a.steps,
+        forward_backward_ms: median(fb),
+        fused_adam_ms: median(opt_fused),
+        candle_adamw_ms: median(opt_candle),
+        step_ms: median(steps),
+        epoch_s,
+        epoch_train_rows: train.len(),
+        epoch_steps: r.steps,
+        epoch_validation_rows: validation.len(),
+        infer_ms_median: med,
+        infer_ms_p95: quantile(&lat, 0.95),
+        infer_ms_max: lat.last().copied().unwrap_or(0.0),
+        infer_calls: lat.len(),
+        infer_weights_gb_per_s: params as f64 * 4.0 / (med * 1e-3) / 1e9,
+    })
+}
+
+impl Table for TrainFigures {
+    fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        row!(
+            out,
+            "MLP {} → {:?} → {}: {} parameters ({:.1} MB of f32), batch {}, {} threads; medians of {} steps",
+            self.cells,
+            self.hidden,
+            self.outputs,
+            self.parameters,
+            self.parameters as f64 * 4.0 / 1e6,
+            self.batch,
+            self.threads,
+            self.steps
+        );
+        let (f, o, c) = (self.forward_backward_ms, self.fused_adam_ms, self.candle_adamw_ms);
+        row!(out, "forward + backward: {f:.1} ms per step");
+        row!(out, "fused Adam step:    {o:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * o / (f + o), f + o);
+        row!(out, "candle-nn AdamW:    {c:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * c / (f + c), f + c);
+        row!(out, "training step (forward + backward + fused Adam): median {:.1} ms", self.step_ms);
+        row!(
+            out,
+            "epoch: {:.1} s for {} training rows ({} steps) and {} validation rows",
+            self.epoch_s,
+            self.epoch_train_rows,
+            self.epoch_steps,
+            self.epoch_validation_rows
+        );
+        row!(
+            out,
+            "batch-1 inference: median {:.2} ms, p95 {:.2} ms, max {:.2} ms over {} calls ({:.1} GB/s of weights read at the median)",
+            self.infer_ms_median,
+            self.infer_ms_p95,
+            self.infer_ms_max,
+            self.infer_calls,
+            self.infer_weights_gb_per_s
+        );
+        Ok(())
+    }
 }

@@ -79,8 +79,7 @@ enum Command {
     #[command(subcommand)]
     Sim(sim::SimCommand),
     /// Benchmarks whose figures go into docs/benchmarks.md.
-    #[command(subcommand)]
-    Bench(bench::BenchCommand),
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {

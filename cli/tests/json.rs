@@ -43,3 +43,43 @@ fn every_reporting_command_prints_one_json_document() {
     let v = json(&["mesh", "deform", "--mesh", &p("sq.obj"), "--handles", &p("h.csv"), "--out", &p("d.obj"), "--json"]);
     assert_eq!(v["result"]["vertices"], 4);
 }
+
+/// Every bench's `--json`: one document with the bench's name, the peak resident memory
+/// and its figures (the fields scripts read). Small sizes: figures, not timings, are
+/// checked here (benchmarks stay out of the tests' assertions).
+#[test]
+fn every_bench_prints_one_json_document_with_its_figures() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let layout = repo.join("config/sensors/paper-3x2.toml");
+    let bench = |args: &[&str]| {
+        let v = json(&[&["bench"][..], args, &["--json"]].concat());
+        assert_eq!(v["bench"], args[0], "{v}");
+        assert!(v["peak_rss_mb"].as_f64().unwrap() > 1.0, "{v}");
+        v
+    };
+    let v = bench(&["store", "--rows", "5000"]);
+    assert!(v["write_rows_per_s"].as_f64().unwrap() > 0.0 && v["rows"] == 5000, "{v}");
+    let v = bench(&["sensor", layout.to_str().unwrap(), "--rounds", "20"]);
+    assert_eq!(v["layouts"][0]["cells"], 6, "{v}");
+    let v = bench(&["acquisition", "--scenario", "wrist", "--seconds", "3"]);
+    assert!(v["x_paper"].as_f64().unwrap() > 0.0, "{v}");
+    assert_eq!(v["lost"], 0, "{v}");
+    let v = bench(&["sim", "wrist", "--seconds", "2"]);
+    assert_eq!(v["scenarios"][0]["scenario"], "wrist", "{v}");
+    let v = bench(&["label", "--frames", "600"]);
+    assert!(v["right_percent"].as_f64().unwrap() > 50.0, "{v}");
+    let v = bench(&["train", "--rows", "600", "--hidden", "64,64", "--steps", "2", "--predictions", "5"]);
+    for field in ["step_ms", "epoch_s", "infer_ms_median"] {
+        assert!(v[field].as_f64().unwrap() > 0.0, "{field}: {v}");
+    }
+    let v = bench(&["live", "--scenario", "wrist", "--frames", "5", "--sizes", "64,64"]);
+    let models = v["models"].as_array().unwrap();
+    assert_eq!(models[0]["hidden"], serde_json::json!([64, 64]), "{v}");
+    assert_eq!(models[1]["hidden"], serde_json::json!([]), "{v}");
+    for field in ["median", "p99", "max"] {
+        assert!(models[0]["total_ms"][field].as_f64().unwrap() > 0.0, "{field}: {v}");
+    }
+    assert!(models[0]["predict_ms_median"].as_f64().is_some() && models[0]["deform_ms_median"].as_f64().is_some());
+    let v = bench(&["deform", "--iterations", "2"]);
+    assert_eq!(v["methods"].as_array().unwrap().len(), 2, "{v}");
+}

@@ -1,9 +1,23 @@
 //! `stretchcap bench ...`: the subcommands and their arguments; each calls its typed
-//! function in `stretchcap-bench`, which writes its table to stdout.
+//! function in `stretchcap-bench` and prints the figures it returns, as its Markdown table
+//! or (`--json`) as one JSON document, with the process's peak resident memory.
 
 use std::path::PathBuf;
 
-use stretchcap_bench::{LiveArgs, TrainArgs};
+use serde::Serialize;
+use stretchcap_bench::{LiveArgs, Reported, Table, TrainArgs, peak_rss_mb};
+
+use crate::commands::stdout::{emit, emit_json};
+
+/// `bench`'s arguments.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    command: BenchCommand,
+    /// Print the figures as one JSON document on stdout (nothing else goes to stdout).
+    #[arg(long, global = true)]
+    json: bool,
+}
 
 /// `bench` subcommands.
 #[derive(Debug, clap::Subcommand)]
@@ -93,21 +107,39 @@ pub enum BenchCommand {
 }
 
 /// Runs a benchmark.
-pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
-    let out = &mut std::io::stdout().lock();
-    match cmd {
-        BenchCommand::Store { rows, markers, dir } => stretchcap_bench::store(rows, markers, dir, out)?,
+pub fn run(BenchArgs { command, json }: BenchArgs) -> anyhow::Result<()> {
+    match command {
+        BenchCommand::Store { rows, markers, dir } => show("store", stretchcap_bench::store(rows, markers, dir)?, json),
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => {
-            stretchcap_bench::sensor(&layouts, sigma_pf, rounds, seed, out)?
+            show("sensor", stretchcap_bench::sensor(&layouts, sigma_pf, rounds, seed)?, json)
         }
-        BenchCommand::Acquisition { scenario, seconds } => stretchcap_bench::acquisition(&scenario, seconds, out)?,
-        BenchCommand::Sim { scenarios, seconds, seed } => stretchcap_bench::sim(&scenarios, seconds, seed, out)?,
+        BenchCommand::Acquisition { scenario, seconds } => {
+            show("acquisition", stretchcap_bench::acquisition(&scenario, seconds)?, json)
+        }
+        BenchCommand::Sim { scenarios, seconds, seed } => {
+            show("sim", stretchcap_bench::sim(&scenarios, seconds, seed)?, json)
+        }
         BenchCommand::Label { scenario, frames, dropouts_per_min, seed, verbose } => {
-            stretchcap_bench::label(&scenario, frames, dropouts_per_min, seed, verbose, out)?
+            show("label", stretchcap_bench::label(&scenario, frames, dropouts_per_min, seed, verbose)?, json)
         }
-        BenchCommand::Train(a) => stretchcap_bench::train(a, out)?,
-        BenchCommand::Live(a) => stretchcap_bench::live(a, out)?,
-        BenchCommand::Deform { scenario, iterations } => stretchcap_bench::deform(&scenario, iterations, out)?,
+        BenchCommand::Train(a) => show("train", stretchcap_bench::train(a)?, json),
+        BenchCommand::Live(a) => show("live", stretchcap_bench::live(a)?, json),
+        BenchCommand::Deform { scenario, iterations } => {
+            show("deform", stretchcap_bench::deform(&scenario, iterations)?, json)
+        }
     }
-    Ok(())
+}
+
+/// Prints a bench's figures: its table and the peak memory, or one JSON document.
+fn show<T: Serialize + Table>(bench: &'static str, figures: T, json: bool) -> anyhow::Result<()> {
+    let peak = peak_rss_mb();
+    if json {
+        return emit_json(&Reported { bench, peak_rss_mb: peak, figures });
+    }
+    let mut text = Vec::new();
+    figures.write_table(&mut text)?;
+    if let Some(mb) = peak {
+        text.extend_from_slice(format!("(peak resident memory of the process: {mb:.0} MB)\n").as_bytes());
+    }
+    emit(&String::from_utf8_lossy(&text))
 }
