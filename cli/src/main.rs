@@ -47,8 +47,7 @@ enum Command {
     /// A trained model's marker error on a labeled session.
     Eval(stretchcap_workflows::eval::EvalSpec),
     /// The paper's tables regenerated on simulated sessions.
-    #[command(subcommand)]
-    Study(commands::study::StudyCommand),
+    Study(commands::study::StudyArgs),
     /// Mesh tools: deform a mesh by moving some of its vertices.
     #[command(subcommand)]
     Mesh(commands::mesh::MeshCommand),

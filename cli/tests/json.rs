@@ -42,6 +42,17 @@ fn every_reporting_command_prints_one_json_document() {
     std::fs::write(p("h.csv"), "vertex,x,y,z\n0,0,0,0\n2,1,1,0.5\n").unwrap();
     let v = json(&["mesh", "deform", "--mesh", &p("sq.obj"), "--handles", &p("h.csv"), "--out", &p("d.obj"), "--json"]);
     assert_eq!(v["result"]["vertices"], 4);
+    let layout = r("config/sensors/prototype-92.toml");
+    let v = json(&["layout", "mesh", &layout, "--out", &p("rest.obj"), "--json"]);
+    assert!(v["vertices"].as_u64().unwrap() > 0, "{v}");
+    let v = json(&["layout", "matrix", &layout, "--out", &p("m.csv"), "--json"]);
+    assert_eq!(v["cells"], 92, "{v}");
+    let v = json(&["layout", "export", &layout, "--out", &p("fab"), "--json"]);
+    assert_eq!(v["wrote"].as_array().unwrap().len(), 5, "{v}");
+    let v = json(&["layout", "ghosting", &layout, "--out", &p("ghost.svg"), "--json"]);
+    assert!(v["naive_ghost_cells"].as_u64().unwrap() > 0, "{v}");
+    let v = json(&["sim", "figure", "--scenario", "wrist", "--duration", "5", "--out", &p("wrist.svg"), "--json"]);
+    assert_eq!(v["scenario"], "wrist", "{v}");
 }
 
 /// Every bench's `--json`: one document with the bench's name, the peak resident memory

@@ -199,13 +199,18 @@ fn a_short_predictor_study_writes_its_table_with_the_command() {
     let again = tmp.path().join("again.md");
     let args = ["study", "predictors", "--scenarios", "wrist", "--models", "linear,mlp", "--train-s", "40"];
     let more = ["--test-s", "15", "--hidden", "32,32", "--epochs", "4", "--work", work.to_str().unwrap()];
-    let o = stretchcap(&[&args[..], &more[..], &["--out", again.to_str().unwrap()]].concat());
+    let o = stretchcap(&[&args[..], &more[..], &["--out", again.to_str().unwrap(), "--json"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(before, std::fs::metadata(&weights).unwrap().modified().unwrap(), "the MLP was trained again");
+    // `--json`: the table's JSON on stdout, one document, with where both files went.
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(printed["json_path"], again.with_extension("json").to_str().unwrap());
+    assert_eq!(printed["markdown_path"], again.to_str().unwrap());
     let row = |p: &std::path::Path| {
         let j: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(p.with_extension("json")).unwrap()).unwrap();
         j["rows"][1].clone()
     };
     assert_eq!(row(&again), json["rows"][1]);
+    assert_eq!(printed["rows"][1], json["rows"][1]);
 }

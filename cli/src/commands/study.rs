@@ -1,11 +1,24 @@
 //! `stretchcap study predictors|sessions|interpolation`: the paper's tables on simulated
 //! sessions.
 
+use anyhow::Context;
 use stretchcap_workflows::study::{
     InterpolationArgs, PredictorArgs, SessionsArgs, Studied, interpolation, predictors, sessions_study,
 };
 
+use super::stdout::{emit, emit_json};
 use crate::progress::Bars;
+
+/// `study`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct StudyArgs {
+    #[command(subcommand)]
+    command: StudyCommand,
+    /// Print the table's JSON (`command`, `rows`) and where both files went, as one JSON
+    /// document on stdout, instead of the Markdown.
+    #[arg(long, global = true)]
+    json: bool,
+}
 
 /// The studies.
 #[derive(clap::Subcommand, Debug)]
@@ -25,7 +38,7 @@ fn command_line() -> String {
 }
 
 /// Runs a study and prints its table.
-pub fn run(cmd: StudyCommand) -> anyhow::Result<()> {
+pub fn run(StudyArgs { command: cmd, json: as_json }: StudyArgs) -> anyhow::Result<()> {
     let notes = Bars::new(false);
     let Studied { markdown, path, json } = match cmd {
         StudyCommand::Predictors(mut a) => {
@@ -41,7 +54,15 @@ pub fn run(cmd: StudyCommand) -> anyhow::Result<()> {
             interpolation(&a, &notes)?
         }
     };
-    println!("{markdown}");
-    println!("written to {} and {}", path.display(), json.display());
-    Ok(())
+    if as_json {
+        let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+        let mut table: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", json.display()))?;
+        if let Some(fields) = table.as_object_mut() {
+            fields.insert("markdown_path".into(), serde_json::json!(path));
+            fields.insert("json_path".into(), serde_json::json!(json));
+        }
+        return emit_json(&table);
+    }
+    emit(&format!("{markdown}\nwritten to {} and {}\n", path.display(), json.display()))
 }

@@ -7,6 +7,8 @@ use serde::Serialize;
 use stretchcap_formats::{write_obj, write_ply};
 use stretchcap_sensor::{CellSolver, Layer, Layout, MeshParams, Readout, build_mesh, export, naive};
 
+use crate::commands::stdout::emit_json;
+
 /// The comment line of an exported sensor mesh.
 const REST_MESH: &str = "stretchcap sensor mesh (rest shape, mm)";
 
@@ -31,6 +33,9 @@ pub enum LayoutCommand {
         /// Longest outline edge and triangle size bound, mm.
         #[arg(long, default_value_t = 10.0)]
         max_edge: f64,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Write the readout matrix M as CSV: step, source strips, 0/1 per cell.
     Matrix {
@@ -39,6 +44,9 @@ pub enum LayoutCommand {
         /// The CSV file.
         #[arg(long)]
         out: PathBuf,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Write what a real sensor needs: the firmware's switching schedule (CSV and JSON) and
     /// the laser-etching SVGs (each layer's negative pattern and the outline cut).
@@ -48,6 +56,9 @@ pub enum LayoutCommand {
         /// The output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Reproduce the paper's Fig. 5: poke one cell, compare the naive mutual-capacitance
     /// scan with the combination readout, and write the figure as SVG.
@@ -63,6 +74,9 @@ pub enum LayoutCommand {
         /// The SVG file.
         #[arg(long)]
         out: PathBuf,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -128,7 +142,7 @@ pub fn run(cmd: LayoutCommand) -> anyhow::Result<()> {
                 cell_strips: layout.cell_strips(),
             };
             if json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                emit_json(&report)?;
             } else {
                 println!("{}: ok — {}", file.display(), layout.description);
                 println!(
@@ -145,7 +159,7 @@ pub fn run(cmd: LayoutCommand) -> anyhow::Result<()> {
                 );
             }
         }
-        LayoutCommand::Mesh { file, out, max_edge } => {
+        LayoutCommand::Mesh { file, out, max_edge, json } => {
             let layout = load(&file)?;
             let mesh = build_mesh(&layout, MeshParams { max_edge_mm: max_edge, ..MeshParams::default() })?;
             let text = match out.extension().and_then(|e| e.to_str()) {
@@ -154,15 +168,23 @@ pub fn run(cmd: LayoutCommand) -> anyhow::Result<()> {
                 _ => bail!("{}: the mesh format is chosen by extension: .obj or .ply", out.display()),
             };
             write(&out, &text)?;
+            if json {
+                let (vertices, triangles) = (mesh.rest.len(), mesh.triangles.len());
+                return emit_json(&serde_json::json!({"wrote": out, "vertices": vertices, "triangles": triangles}));
+            }
             println!("wrote {} ({} vertices, {} triangles)", out.display(), mesh.rest.len(), mesh.triangles.len());
         }
-        LayoutCommand::Matrix { file, out } => {
+        LayoutCommand::Matrix { file, out, json } => {
             let layout = load(&file)?;
             let readout = Readout::for_layout(&layout);
             write(&out, &export::matrix_csv(&layout, &readout))?;
+            if json {
+                let (rows, cells) = (readout.rows.len(), readout.cells);
+                return emit_json(&serde_json::json!({"wrote": out, "rows": rows, "cells": cells}));
+            }
             println!("wrote {} ({} rows × {} cells)", out.display(), readout.rows.len(), readout.cells);
         }
-        LayoutCommand::Export { file, out } => {
+        LayoutCommand::Export { file, out, json } => {
             let layout = load(&file)?;
             let readout = Readout::for_layout(&layout);
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -172,19 +194,36 @@ pub fn run(cmd: LayoutCommand) -> anyhow::Result<()> {
             write(&out.join("etch-top.svg"), &export::etching_svg(&layout, Layer::Top))?;
             write(&out.join("etch-bottom.svg"), &export::etching_svg(&layout, Layer::Bottom))?;
             write(&out.join("outline-cut.svg"), &export::outline_svg(&layout))?;
+            if json {
+                let files = ["schedule.csv", "schedule.json", "etch-top.svg", "etch-bottom.svg", "outline-cut.svg"];
+                let wrote: Vec<PathBuf> = files.iter().map(|f| out.join(f)).collect();
+                return emit_json(&serde_json::json!({"wrote": wrote, "steps": readout.steps().len()}));
+            }
             println!(
                 "wrote schedule.csv, schedule.json ({} steps), etch-top.svg, etch-bottom.svg, outline-cut.svg to {}",
                 readout.steps().len(),
                 out.display()
             );
         }
-        LayoutCommand::Ghosting { file, cell, poke, out } => {
+        LayoutCommand::Ghosting { file, cell, poke, out, json } => {
             let layout = load(&file)?;
             if cell >= layout.cells.len() {
                 bail!("--cell {cell}: the layout has {} cells", layout.cells.len());
             }
             let figure = ghosting_figure(&layout, cell, poke)?;
             write(&out, &figure.svg)?;
+            if json {
+                return emit_json(&serde_json::json!({
+                    "wrote": out,
+                    "cell": layout.cell_name(cell),
+                    "poke_percent": poke * 100.0,
+                    "ours_own_percent": figure.ours_own * 100.0,
+                    "ours_elsewhere_max": figure.ours_spread,
+                    "naive_own_percent": figure.naive_own * 100.0,
+                    "naive_elsewhere_max_percent": figure.naive_spread * 100.0,
+                    "naive_ghost_cells": figure.naive_ghosts,
+                }));
+            }
             println!(
                 "poked {} by {:+.0} %: ours reads {:+.1} % there and at most {:.2e} elsewhere; the naive scan reads {:+.1} % there and up to {:+.1} % on {} other cells",
                 layout.cell_name(cell),

@@ -31,6 +31,8 @@ pub struct FigureArgs {
     /// Sampling step, s.
     #[arg(long, default_value_t = 0.1)]
     step: f64,
+    #[command(flatten)]
+    json: crate::commands::stdout::JsonFlag,
 }
 
 /// Arguments of `sim board`.
@@ -89,6 +91,10 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
         let built = a.world.build()?;
         let svg = stretchcap_sim::figure::scenario_figure(&built.scenario, a.step.max(1e-3))?;
         std::fs::write(&a.out, svg).with_context(|| format!("writing {}", a.out.display()))?;
+        if a.json.json {
+            let scenario = &built.scenario.spec.name;
+            return crate::commands::stdout::emit_json(&serde_json::json!({"wrote": a.out, "scenario": scenario}));
+        }
         println!("{}", a.out.display());
         return Ok(());
     }
