@@ -85,7 +85,9 @@ pub struct SubspaceArap {
     /// `B`, vertices × 4·handles.
     basis: Mat<f64>,
     q: Mat<f64>,
-    k: Vec<Mat<f64>>,
+    /// Every cluster's `K_c` stacked: rows `3c..3c + 3` are cluster `c`'s (3·clusters ×
+    /// 4·handles), so each iteration's `S_c = K_c T` and `Σ K_cᵀ R_cᵀ` are one product each.
+    k: Mat<f64>,
     /// Per cluster, `Σ w_ij |e_ij|²` over its directed edges.
     cluster_rest: Vec<f64>,
     scale: Option<[f64; 2]>,
@@ -129,7 +131,7 @@ impl SubspaceArap {
         });
         let label = clusters(p, params.clusters);
         let nc = label.iter().copied().max().map_or(0, |x| x + 1);
-        let mut k = vec![Mat::<f64>::zeros(3, 4 * m); nc];
+        let mut k = Mat::<f64>::zeros(3 * nc, 4 * m);
         let mut q = Mat::<f64>::zeros(4 * m, 4 * m);
         let mut cluster_rest = vec![0.0; nc];
         let mut d = vec![0.0; 4 * m];
@@ -144,13 +146,13 @@ impl SubspaceArap {
                 for (c, dc) in d.iter_mut().enumerate() {
                     *dc = basis[(i, c)] - basis[(j, c)];
                 }
-                let kc = &mut k[label[i]];
+                let base = 3 * label[i];
                 for (c, &dc) in d.iter().enumerate() {
                     if dc == 0.0 {
                         continue;
                     }
                     for r in 0..3 {
-                        kc[(r, c)] += wt * e[r] * dc;
+                        k[(base + r, c)] += wt * e[r] * dc;
                     }
                     for (c2, &dc2) in d.iter().enumerate() {
                         q[(c, c2)] += wt * dc * dc2;
@@ -201,15 +203,14 @@ impl SubspaceArap {
             .collect()
     }
 
-    /// The local step: per cluster the best rotation, times the best uniform scale if
-    /// scaling is allowed. Returns `(s·R, s)` per cluster.
-    fn rotations(&self, t: &Mat<f64>) -> Vec<(M3, f64)> {
-        self.k
+    /// The local step from `s = K T` (3·clusters × 3): per cluster the best rotation, times
+    /// the best uniform scale if scaling is allowed. Returns `(s·R, s)` per cluster.
+    fn rotations(&self, s: &Mat<f64>) -> Vec<(M3, f64)> {
+        self.cluster_rest
             .iter()
-            .zip(&self.cluster_rest)
-            .map(|(kc, &rest)| {
-                let s = kc * t;
-                let sm = [0, 1, 2].map(|i| [0, 1, 2].map(|j| s[(i, j)]));
+            .enumerate()
+            .map(|(c, &rest)| {
+                let sm = [0, 1, 2].map(|i| [0, 1, 2].map(|j| s[(3 * c + i, j)]));
                 let r = best_rotation(&sm);
                 let scale = match self.scale {
                     Some([lo, hi]) if rest > 0.0 => {
@@ -223,19 +224,19 @@ impl SubspaceArap {
             .collect()
     }
 
-    fn energy(&self, t: &Mat<f64>, rotations: &[(M3, f64)], previous: &Mat<f64>) -> f64 {
+    /// The cluster ARAP energy of `t`, with `s = K t` and the rotations taken from it.
+    fn energy(&self, t: &Mat<f64>, s: &Mat<f64>, rotations: &[(M3, f64)]) -> f64 {
         let qt = &self.q * t;
-        let mut e: f64 = rotations.iter().zip(&self.cluster_rest).map(|((_, s), rest)| s * s * rest).sum();
+        let mut e: f64 = rotations.iter().zip(&self.cluster_rest).map(|((_, sc), rest)| sc * sc * rest).sum();
         for r in 0..t.nrows() {
             for c in 0..3 {
-                e += t[(r, c)] * qt[(r, c)] + self.epsilon * (t[(r, c)] - previous[(r, c)]).powi(2);
+                e += t[(r, c)] * qt[(r, c)];
             }
         }
-        for (kc, (rot, _)) in self.k.iter().zip(rotations) {
-            let s = kc * t;
+        for (c, (rot, _)) in rotations.iter().enumerate() {
             for i in 0..3 {
                 for j in 0..3 {
-                    e -= 2.0 * rot[j][i] * s[(i, j)];
+                    e -= 2.0 * rot[j][i] * s[(3 * c + i, j)];
                 }
             }
         }
@@ -318,21 +319,17 @@ impl SubspaceArap {
         };
         let (lu, factored) = self.kkt(&constrained);
         let m4 = 4 * m;
-        let mut rotations = self.rotations(&t);
+        let mut s = &self.k * &t;
+        let mut rotations = self.rotations(&s);
         let mut energies = Vec::with_capacity(iterations);
         for _ in 0..iterations.max(1) {
+            // F = Σ_c K_cᵀ (s_c R_c)ᵀ + ε T_prev, one product over the stacked clusters.
+            let stacked = Mat::from_fn(self.k.nrows(), 3, |row, col| rotations[row / 3].0[col][row % 3]);
+            let f = self.k.transpose() * &stacked;
             let mut rhs = Mat::<f64>::zeros(m4 + constrained.len(), 3);
-            for (kc, (rot, _)) in self.k.iter().zip(&rotations) {
-                // F += K_cᵀ (s_c R_c)ᵀ
-                for r in 0..m4 {
-                    for c in 0..3 {
-                        rhs[(r, c)] += (0..3).map(|i| kc[(i, r)] * rot[c][i]).sum::<f64>();
-                    }
-                }
-            }
             for r in 0..m4 {
                 for c in 0..3 {
-                    rhs[(r, c)] += self.epsilon * t[(r, c)];
+                    rhs[(r, c)] = f[(r, c)] + self.epsilon * t[(r, c)];
                 }
             }
             for (row, &i) in order.iter().enumerate() {
@@ -342,8 +339,9 @@ impl SubspaceArap {
             }
             lu.solve_in_place(rhs.as_mut());
             t = Mat::from_fn(m4, 3, |r, c| rhs[(r, c)]);
-            rotations = self.rotations(&t);
-            energies.push(self.energy(&t, &rotations, &t));
+            s = &self.k * &t;
+            rotations = self.rotations(&s);
+            energies.push(self.energy(&t, &s, &rotations));
         }
         Ok(SubspaceSolution { transforms: t, energies, factored })
     }
