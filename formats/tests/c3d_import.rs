@@ -104,3 +104,17 @@ fn a_header_pointing_at_impossible_blocks_is_an_error() {
     }
     assert!(stretchcap_formats::parse_c3d(&good[..300], "short.c3d").is_err());
 }
+
+/// Found by the `c3d_import` fuzz target (docs/fuzzing.md): a parameter whose dimensions'
+/// product overflows `usize` made c3dio panic ("attempt to multiply with overflow"; in a
+/// build without overflow checks it wrapped and read a wrong size). Now an error naming the
+/// file, from both readers. The release profile keeps overflow checks on for c3dio, so this
+/// fails on the old code in the suite's build too.
+#[test]
+fn a_parameter_whose_dimensions_overflow_is_an_error() {
+    let bad = std::fs::read(data("fuzz-c3d-dimensions-overflow.c3d")).unwrap();
+    let e = stretchcap_formats::parse_c3d(&bad, "fuzzed.c3d").unwrap_err().to_string();
+    assert!(e.contains("fuzzed.c3d"), "{e}");
+    let e = import_c3d(&data("fuzz-c3d-dimensions-overflow.c3d")).unwrap_err().to_string();
+    assert!(e.contains("InvalidParameterData") || e.contains("parameter"), "{e}");
+}
