@@ -118,3 +118,26 @@ fn a_parameter_whose_dimensions_overflow_is_an_error() {
     let e = import_c3d(&data("fuzz-c3d-dimensions-overflow.c3d")).unwrap_err().to_string();
     assert!(e.contains("InvalidParameterData") || e.contains("parameter"), "{e}");
 }
+
+/// Every input with which the `c3d_import` fuzz target found c3dio panicking, aborting or
+/// allocating without bound (`formats/tests/data/fuzz-c3d-*.c3d`, fixes 5 to 10 of
+/// `vendor/c3dio/PATCHES.md`): both readers answer, with a session or an error naming the
+/// file, and none panics (overflow checks are on for c3dio in the suite's build).
+#[test]
+fn every_c3d_the_fuzzer_broke_c3dio_with_is_read_without_a_panic() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut found: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("fuzz-c3d-"))
+        .collect();
+    found.sort();
+    assert_eq!(found.len(), 10, "{found:?}");
+    for path in &found {
+        let bytes = std::fs::read(path).unwrap();
+        if let Err(e) = stretchcap_formats::parse_c3d(&bytes, "fuzzed.c3d") {
+            assert!(e.to_string().contains("fuzzed.c3d"), "{}: {e}", path.display());
+        }
+        let _ = import_c3d(path);
+    }
+}
