@@ -17,6 +17,16 @@ use stretchcap_sessions::{Manifest, SessionState, StreamReader};
 
 const EXE: &str = env!("CARGO_BIN_EXE_stretchcap");
 
+/// The tests checked against the simulator's truth in real time, and schemathesis (which
+/// takes a core for its seconds), take turns: on a 2-core machine the truth test's first
+/// session, which fits both clocks from scratch, came out 5.2 mm off beside schemathesis
+/// (the same failure `record.rs` guards against the same way).
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn free_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
@@ -88,6 +98,7 @@ fn wait_for_sources(url: &str) {
 
 #[test]
 fn serve_records_three_sessions_through_its_api_against_the_truth() {
+    let _turn = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let config = lab_config(dir.path(), free_port(), free_port());
     let (mut service, url) = serve(&config, "127.0.0.1:0", None);
@@ -527,6 +538,7 @@ fn slow_clients_neither_block_health_nor_stay_connected() {
 /// none missing, all from the group's one sender.
 #[test]
 fn serve_records_a_multicasting_mocap() {
+    let _turn = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let data = free_port();
     let config = lab_config(dir.path(), free_port(), data);
@@ -560,6 +572,7 @@ fn serve_records_a_multicasting_mocap() {
 /// time.
 #[test]
 fn schemathesis_finds_no_failure_in_the_control_api() {
+    let _turn = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let config = lab_config(dir.path(), free_port(), free_port());
     let token = "tok-schemathesis-1234";
