@@ -205,3 +205,20 @@ fn layout_files_parse_with_positions_in_errors() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Found by the `layout` fuzz target after 9.1 M executions (docs/fuzzing.md): a polygon
+/// coordinate of 2.3e167 mm made the polygon union (geo over i_overlay) panic, "Invalid
+/// adapter bounds: CoordinatesOutOfRange". Now an error naming the file and the strip.
+#[test]
+fn a_coordinate_out_of_any_sensors_range_is_an_error_naming_the_strip() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz-layout-coordinate-2e167.toml");
+    let text = String::from_utf8_lossy(&std::fs::read(path).unwrap()).into_owned();
+    let e = stretchcap_sensor::Layout::from_toml(&text, "fuzzed.toml").unwrap_err().to_string();
+    assert!(e.contains("fuzzed.toml") && e.contains("strip `1`") && e.contains("coordinate"), "{e}");
+    // The bound is far from any sensor: the shipped layouts still load.
+    for name in ["paper-3x2", "prototype-92", "biceps-144"] {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../config/sensors/{name}.toml"));
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(stretchcap_sensor::Layout::from_toml(&text, name).is_ok(), "{name}");
+    }
+}

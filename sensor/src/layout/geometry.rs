@@ -22,8 +22,29 @@ pub fn circle_polygon(center: [f64; 2], radius: f64) -> Polygon<f64> {
     Polygon::new(ring(&pts), vec![])
 }
 
+/// The largest coordinate, width or radius a layout may have, mm (100 m: no sensor is
+/// near it). The polygon operations (geo's boolean ops, over i_overlay's fixed-point
+/// grid) panic on coordinates they cannot represent; the fuzzer found one at 2.3e167 mm.
+pub const MAX_COORDINATE_MM: f64 = 1e5;
+
+/// Every coordinate of `points` finite and within [`MAX_COORDINATE_MM`], or why not.
+pub fn check_coordinates(points: &[[f64; 2]]) -> Result<(), String> {
+    match points.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= MAX_COORDINATE_MM)) {
+        Some(v) => Err(format!("the coordinate {v} mm is not a finite number within ±{MAX_COORDINATE_MM} mm")),
+        None => Ok(()),
+    }
+}
+
 /// The region covered by one shape, or why it is degenerate.
 pub fn shape_region(shape: &ShapeSpec) -> Result<MultiPolygon<f64>, String> {
+    match shape {
+        ShapeSpec::Polygon { polygon } => check_coordinates(polygon)?,
+        ShapeSpec::Polyline { polyline, width } => {
+            check_coordinates(polyline)?;
+            check_coordinates(&[[*width, 0.0]])?;
+        }
+        ShapeSpec::Circle { circle, radius } => check_coordinates(&[*circle, [*radius, 0.0]])?,
+    }
     match shape {
         ShapeSpec::Polygon { polygon } => {
             if polygon.len() < 3 {

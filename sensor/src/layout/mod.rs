@@ -243,6 +243,7 @@ fn validate_outline(points: &[[f64; 2]], file: &str) -> Result<Vec<[f64; 2]>, La
     if points.len() < 4 {
         return Err(err(format!("a closed outline needs at least 3 distinct points, has {}", points.len() - 1)));
     }
+    geometry::check_coordinates(points).map_err(err)?;
     let poly = Polygon::new(points.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>().into(), vec![]);
     if poly.unsigned_area() <= 0.0 {
         return Err(err("the outline encloses no area".into()));
