@@ -324,19 +324,21 @@ pub fn openapi_json() -> &'static str {
     JSON.get_or_init(|| openapi().to_pretty_json().unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}")))
 }
 
-/// The API's routes as the document lists them (lowercase method, path), sorted.
-pub fn routes() -> Vec<(String, String)> {
-    let mut out = Vec::new();
-    for (path, item) in &openapi().paths.paths {
-        let item = serde_json::to_value(item).unwrap_or_default();
-        for method in ["get", "put", "post", "delete", "options", "head", "patch", "trace"] {
-            if item.get(method).is_some() {
-                out.push((method.to_string(), path.clone()));
+/// The API's routes as the document lists them (lowercase method, path), sorted; read once
+/// from [`openapi_json`] (the 404 answer lists them).
+pub fn routes() -> &'static [(String, String)] {
+    static ROUTES: OnceLock<Vec<(String, String)>> = OnceLock::new();
+    ROUTES.get_or_init(|| {
+        let doc: serde_json::Value = serde_json::from_str(openapi_json()).unwrap_or_default();
+        let mut out = Vec::new();
+        for (path, item) in doc["paths"].as_object().into_iter().flatten() {
+            for method in item.as_object().into_iter().flat_map(|m| m.keys()) {
+                out.push((method.clone(), path.clone()));
             }
         }
-    }
-    out.sort();
-    out
+        out.sort();
+        out
+    })
 }
 
 /// The API.

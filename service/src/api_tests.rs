@@ -76,10 +76,10 @@ async fn every_documented_route_is_served() {
         ("post", "/sessions/{id}/stop"),
     ];
     let expected: Vec<(String, String)> = expected.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
-    assert_eq!(routes, expected);
+    assert_eq!(routes.to_vec(), expected);
     let dir = tempfile::tempdir().unwrap();
     let app = router(ApiState { service: service(dir.path()).await, token: None, mocap: false });
-    for (method, path) in &routes {
+    for (method, path) in routes {
         let path = path.replace("{id}", "current");
         let (status, body) = call(&app, &method.to_uppercase(), &path, &[], Vec::new()).await;
         let no_route = status == StatusCode::NOT_FOUND && String::from_utf8_lossy(&body).contains("no such endpoint");
