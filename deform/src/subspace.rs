@@ -49,11 +49,14 @@ pub struct SubspaceParams {
     /// so skin that bunches up or stretches evenly is not forced to keep its edge lengths;
     /// `None`: rotations only (ARAP).
     pub scale: Option<[f64; 2]>,
+    /// Compute the energy after every iteration ([`SubspaceSolution::energies`]); the live
+    /// path turns it off, which also spares the last iteration's local step.
+    pub energies: bool,
 }
 
 impl Default for SubspaceParams {
     fn default() -> Self {
-        SubspaceParams { clusters: 160, proximal: 1e-6, scale: None }
+        SubspaceParams { clusters: 160, proximal: 1e-6, scale: None, energies: true }
     }
 }
 
@@ -78,19 +81,44 @@ pub struct SubspaceSolution {
     pub factored: bool,
 }
 
+/// `[pᵀ 1] M` for a vertex at rest position `p` and its blended transform `M` as a row
+/// of 12 (`M[3k + c]` = row `k`, column `c`).
+fn apply(p: [f64; 3], m: &[f64; 12]) -> [f64; 3] {
+    [0, 1, 2].map(|c| p[0] * m[c] + p[1] * m[3 + c] + p[2] * m[6 + c] + m[9 + c])
+}
+
+/// `Σ_j w_j T'_j`: one vertex's blend of the handles' transforms.
+fn blend(w: &[f64], rows: &[[f64; 12]]) -> [f64; 12] {
+    let mut acc = [0.0; 12];
+    for (wj, t) in w.iter().zip(rows) {
+        for c in 0..12 {
+            acc[c] += wj * t[c];
+        }
+    }
+    acc
+}
+
 /// The subspace ARAP model of one rest mesh and handle set.
 pub struct SubspaceArap {
     coordinates: BiharmonicCoordinates,
     rest: Vec<[f64; 3]>,
-    /// `B`, vertices × 4·handles.
-    basis: Mat<f64>,
+    /// The coordinates `W` row-major (vertex after vertex), for single vertices.
+    weights_by_vertex: Vec<f64>,
+    /// `Wᵀ` (handles × vertices), as [`SubspaceArap::positions`] multiplies it.
+    weights_t: Mat<f64>,
+    /// `M` (12 × vertices), kept between frames so a frame allocates no large buffer.
+    blended: std::cell::RefCell<Mat<f64>>,
     q: Mat<f64>,
     /// Every cluster's `K_c` stacked: rows `3c..3c + 3` are cluster `c`'s (3·clusters ×
     /// 4·handles), so each iteration's `S_c = K_c T` and `Σ K_cᵀ R_cᵀ` are one product each.
     k: Mat<f64>,
+    /// `Kᵀ` stored as its own matrix: a product through the transposed view packed it again
+    /// on every iteration.
+    k_t: Mat<f64>,
     /// Per cluster, `Σ w_ij |e_ij|²` over its directed edges.
     cluster_rest: Vec<f64>,
     scale: Option<[f64; 2]>,
+    energies: bool,
     epsilon: f64,
     cache: HashMap<Vec<usize>, Arc<PartialPivLu<f64>>>,
     order: VecDeque<Vec<usize>>,
@@ -161,15 +189,21 @@ impl SubspaceArap {
             }
         }
         let mean_diag = (0..4 * m).map(|c| q[(c, c)]).sum::<f64>() / (4 * m) as f64;
+        let weights_by_vertex = (0..n).flat_map(|i| (0..m).map(move |j| w[(i, j)])).collect();
+        let weights_t = w.transpose().to_owned();
         let epsilon = params.proximal * mean_diag.max(1e-300);
         Ok(SubspaceArap {
             coordinates,
             rest: mesh.vertices.clone(),
-            basis,
+            weights_by_vertex,
+            blended: std::cell::RefCell::new(Mat::zeros(12, n)),
+            weights_t,
             q,
+            k_t: k.transpose().to_owned(),
             k,
             cluster_rest,
             scale: params.scale,
+            energies: params.energies,
             epsilon,
             cache: HashMap::new(),
             order: VecDeque::new(),
@@ -186,20 +220,49 @@ impl SubspaceArap {
         self.cache.len()
     }
 
-    /// Every vertex's position under `transforms`: `B T`.
+    /// Every vertex's position under `transforms`: `B T`, computed as `x_i = [p_iᵀ 1] M_i`
+    /// with `M_i = Σ_j W_ij T'_j` (`W` the coordinates; `T'_j` handle `j`'s 4 × 3 transform
+    /// as a row of 12): the same sums as `B T` in another order, reading `W` (a quarter of
+    /// `B`'s bytes, so that it stays in cache beside a large model's weights).
     pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
-        let x = &self.basis * transforms;
-        (0..x.nrows()).map(|i| [x[(i, 0)], x[(i, 1)], x[(i, 2)]]).collect()
+        let rows = self.transform_rows(transforms);
+        let t = Mat::from_fn(12, rows.len(), |c, j| rows[j][c]);
+        let mut blended = self.blended.borrow_mut();
+        faer::linalg::matmul::matmul(
+            blended.as_mut(),
+            faer::Accum::Replace,
+            t.as_ref(),
+            self.weights_t.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        let mut out = vec![[0.0; 3]; self.rest.len()];
+        for (i, (x, p)) in out.iter_mut().zip(&self.rest).enumerate() {
+            let m = &blended.col_as_slice(i)[..12];
+            for c in 0..3 {
+                x[c] = p[0] * m[c] + p[1] * m[3 + c] + p[2] * m[6 + c] + m[9 + c];
+            }
+        }
+        out
     }
 
     /// The positions of some `vertices` only (e.g. the marker vertices), cheaper than all.
     pub fn vertex_positions(&self, transforms: &Mat<f64>, vertices: &[u32]) -> Vec<[f64; 3]> {
+        let rows = self.transform_rows(transforms);
+        let m = rows.len();
         vertices
             .iter()
             .map(|&v| {
-                let row = self.basis.row(v as usize);
-                [0, 1, 2].map(|c| (0..row.ncols()).map(|k| row[k] * transforms[(k, c)]).sum())
+                let v = v as usize;
+                apply(self.rest[v], &blend(&self.weights_by_vertex[v * m..(v + 1) * m], &rows))
             })
+            .collect()
+    }
+
+    /// `T` (4·handles × 3) as one row of 12 per handle: rows `4j..4j + 4` side by side.
+    fn transform_rows(&self, transforms: &Mat<f64>) -> Vec<[f64; 12]> {
+        (0..self.coordinates.handles.len())
+            .map(|j| std::array::from_fn(|c| transforms[(4 * j + c / 3, c % 3)]))
             .collect()
     }
 
@@ -322,10 +385,11 @@ impl SubspaceArap {
         let mut s = &self.k * &t;
         let mut rotations = self.rotations(&s);
         let mut energies = Vec::with_capacity(iterations);
-        for _ in 0..iterations.max(1) {
+        let last = iterations.max(1) - 1;
+        for iteration in 0..=last {
             // F = Σ_c K_cᵀ (s_c R_c)ᵀ + ε T_prev, one product over the stacked clusters.
             let stacked = Mat::from_fn(self.k.nrows(), 3, |row, col| rotations[row / 3].0[col][row % 3]);
-            let f = self.k.transpose() * &stacked;
+            let f = &self.k_t * &stacked;
             let mut rhs = Mat::<f64>::zeros(m4 + constrained.len(), 3);
             for r in 0..m4 {
                 for c in 0..3 {
@@ -339,9 +403,13 @@ impl SubspaceArap {
             }
             lu.solve_in_place(rhs.as_mut());
             t = Mat::from_fn(m4, 3, |r, c| rhs[(r, c)]);
-            s = &self.k * &t;
-            rotations = self.rotations(&s);
-            energies.push(self.energy(&t, &s, &rotations));
+            if iteration < last || self.energies {
+                s = &self.k * &t;
+                rotations = self.rotations(&s);
+            }
+            if self.energies {
+                energies.push(self.energy(&t, &s, &rotations));
+            }
         }
         Ok(SubspaceSolution { transforms: t, energies, factored })
     }

@@ -160,3 +160,41 @@ fn both_methods_recover_the_bent_skin_from_the_markers() {
         assert!(sa.0 < 0.25 * moved.0, "{name}: subspace mean {} vs {} mm moved", sa.0, moved.0);
     }
 }
+
+/// `positions` blends each handle's transform by the coordinates and applies the blend; that
+/// is `B T` with `B_i = [W_ij p_iᵀ, W_ij]_j` summed in another order. Checked against `B T`
+/// written out, for transforms far from rigid.
+#[test]
+fn subspace_positions_are_the_basis_times_the_transforms() {
+    use faer::Mat;
+    let s = scenario("elbow");
+    let mesh = rest(&s);
+    let model = SubspaceArap::new(&mesh, &s.marker_vertices, SubspaceParams::default()).unwrap();
+    let w = stretchcap_deform::biharmonic::biharmonic_coordinates(&mesh, &s.marker_vertices).unwrap().weights;
+    let m = s.marker_vertices.len();
+    let t = Mat::from_fn(4 * m, 3, |r, c| {
+        let x = (r * 7 + c * 13) as f64;
+        if r % 4 == 3 { 50.0 * x.sin() } else { (r % 4 == c) as u8 as f64 + 0.3 * x.cos() }
+    });
+    let x = model.positions(&t);
+    let picked = model.vertex_positions(&t, &s.marker_vertices);
+    let mut worst = 0.0f64;
+    for (i, p) in mesh.vertices.iter().enumerate() {
+        let direct: [f64; 3] = [0, 1, 2].map(|c| {
+            (0..m)
+                .map(|j| {
+                    w[(i, j)]
+                        * (p[0] * t[(4 * j, c)]
+                            + p[1] * t[(4 * j + 1, c)]
+                            + p[2] * t[(4 * j + 2, c)]
+                            + t[(4 * j + 3, c)])
+                })
+                .sum()
+        });
+        worst = worst.max(dist(x[i], direct));
+    }
+    assert!(worst < 1e-9, "positions differ from B T by {worst} mm");
+    for (h, &v) in s.marker_vertices.iter().enumerate() {
+        assert!(dist(picked[h], x[v as usize]) < 1e-9, "marker {h}");
+    }
+}

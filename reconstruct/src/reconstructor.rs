@@ -58,7 +58,12 @@ impl Reconstructor {
         let model = SubspaceArap::new(
             mesh,
             marker_vertices,
-            SubspaceParams { clusters: params.clusters, scale: params.scale, ..SubspaceParams::default() },
+            SubspaceParams {
+                clusters: params.clusters,
+                scale: params.scale,
+                energies: false,
+                ..SubspaceParams::default()
+            },
         )?;
         Ok(Reconstructor { regressor, model, params, vertices: mesh.len(), previous: None })
     }
