@@ -80,6 +80,26 @@ fn every_model_trains_evaluates_and_a_killed_mlp_run_resumes_exactly() {
         assert_eq!(again["mean_mm"], e["mean_mm"]);
     }
 
+    // An MLP saved to predict in q8: its card says so, eval reports it and comes within a
+    // hair of the same weights in f32; a baseline refuses q8 before it trains.
+    let q8 = tmp.path().join("m-q8");
+    let q = q8.to_str().unwrap();
+    let mut args = vec!["train", &train, "--out", q, "--epochs", "8", "--precision", "q8", "--quiet"];
+    args.extend(TINY);
+    ok(&stretchcap(&args));
+    let card: serde_json::Value = serde_json::from_slice(&std::fs::read(q8.join("model.json")).unwrap()).unwrap();
+    assert_eq!(card["inference_precision"], "q8");
+    let e_q8 = ok(&stretchcap(&["eval", q, "--session", &test, "--json"]));
+    let e_f32 = ok(&stretchcap(&["eval", q, "--session", &test, "--precision", "f32", "--json"]));
+    assert_eq!((e_q8["precision"].as_str(), e_f32["precision"].as_str()), (Some("q8"), Some("f32")));
+    let (a, b) = (e_q8["mean_mm"].as_f64().unwrap(), e_f32["mean_mm"].as_f64().unwrap());
+    assert!(a != b && (a - b).abs() < 0.02 * b, "q8 {a} mm against f32 {b} mm");
+    let o = stretchcap(&["train", &train, "--model", "linear", "--precision", "q8", "--out", q, "--quiet"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("q8") && err.contains("linear"), "{err}");
+    assert!(q8.join("model.json").is_file(), "a refused run leaves the model it would have replaced");
+
     // An uninterrupted run, then the same run killed after its second checkpoint and rerun.
     let straight = tmp.path().join("straight");
     let mut args =

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{LearnError, Result};
 use crate::metrics::ErrorStats;
 use crate::mlp::EpochReport;
+use crate::mlp::Precision;
 use crate::trained::RegressorMeta;
 
 /// The sidecar's format version.
@@ -58,6 +59,10 @@ pub struct ModelCard {
     pub regressor: RegressorMeta,
     /// How the fit went.
     pub fit: FitSummary,
+    /// The precision the model predicts in when loaded (f32 unless chosen; cards written
+    /// before the field read as f32).
+    #[serde(default)]
+    pub inference_precision: Precision,
 }
 
 impl ModelCard {
@@ -136,7 +141,12 @@ mod tests {
                 seconds: 0.0,
                 tried: vec![],
             },
+            inference_precision: Precision::F32,
         };
+        // A card written before the precision field reads as f32.
+        let mut json = serde_json::to_value(&card).unwrap();
+        json.as_object_mut().unwrap().remove("inference_precision");
+        assert_eq!(serde_json::from_value::<ModelCard>(json).unwrap().inference_precision, Precision::F32);
         assert!(card.check_sensor(&id("aaaa", "bbbb")).is_ok());
         let e = card.check_sensor(&id("cccc", "bbbb")).unwrap_err().to_string();
         assert!(e.contains("layout") && e.contains("cccc"), "{e}");

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{LearnError, Result};
 use crate::linear::LinearRegression;
-use crate::mlp::{Mlp, MlpConfig};
+use crate::mlp::{Mlp, MlpConfig, Precision, QuantizedMlp};
 use crate::standardize::Standardizer;
 use crate::svr::{SupportVectorRegression, SvrParams};
 
@@ -58,15 +58,39 @@ pub struct TrainedMlp {
     pub targets: Standardizer,
     /// The epoch the weights come from.
     pub best_epoch: usize,
+    /// The folded, quantized copy predictions go through when the precision is not f32.
+    pub quantized: Option<QuantizedMlp>,
 }
 
 impl TrainedMlp {
+    /// A trained network predicting in f32.
+    pub fn new(net: Mlp, inputs: Standardizer, targets: Standardizer, best_epoch: usize) -> TrainedMlp {
+        TrainedMlp { net, inputs, targets, best_epoch, quantized: None }
+    }
+
     /// Predicts row-major marker coordinates (mm) for row-major raw cell values (pF).
     pub fn predict(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let z = self.inputs.applied(inputs);
-        let mut out = self.net.predict_standardized(&z)?;
+        let mut out = match &self.quantized {
+            Some(q) => q.predict_standardized(&z)?,
+            None => self.net.predict_standardized(&z)?,
+        };
         self.targets.invert(&mut out);
         Ok(out)
+    }
+
+    /// The precision predictions are made in.
+    pub fn precision(&self) -> Precision {
+        if self.quantized.is_some() { Precision::Q8 } else { Precision::F32 }
+    }
+
+    /// Predicts in `precision` from now on (the trained f32 weights are kept).
+    pub fn set_precision(&mut self, precision: Precision) -> Result<()> {
+        self.quantized = match precision {
+            Precision::F32 => None,
+            Precision::Q8 => Some(QuantizedMlp::new(&self.net)?),
+        };
+        Ok(())
     }
 }
 
@@ -145,6 +169,28 @@ impl Regressor {
         }
     }
 
+    /// The precision predictions are made in (f32 for every kind but a quantized MLP).
+    pub fn precision(&self) -> Precision {
+        match self {
+            Regressor::Mlp(m) => m.precision(),
+            Regressor::Linear(_) | Regressor::Svr(_) => Precision::F32,
+        }
+    }
+
+    /// Predicts in `precision` from now on. Reduced precision is for the MLP, whose
+    /// weights are what a prediction's time goes to; the baselines refuse it.
+    pub fn set_precision(&mut self, precision: Precision) -> Result<()> {
+        match self {
+            Regressor::Mlp(m) => m.set_precision(precision),
+            _ if precision == Precision::F32 => Ok(()),
+            other => Err(LearnError::Setting(format!(
+                "{} precision is for MLPs; a {} model predicts in f32",
+                precision,
+                other.kind().as_str()
+            ))),
+        }
+    }
+
     /// Predicts row-major marker coordinates (mm) for row-major raw cell values (pF).
     pub fn predict(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let d = self.n_inputs();
@@ -216,12 +262,12 @@ impl Regressor {
             ModelKind::Mlp => {
                 let config =
                     meta.mlp.clone().ok_or_else(|| LearnError::Data("an MLP without its architecture".into()))?;
-                Regressor::Mlp(TrainedMlp {
-                    net: Mlp::from_tensors(&config, ni, no, tensors)?,
-                    inputs: meta.inputs.clone(),
-                    targets: meta.targets.clone(),
-                    best_epoch: meta.best_epoch.unwrap_or(0),
-                })
+                Regressor::Mlp(TrainedMlp::new(
+                    Mlp::from_tensors(&config, ni, no, tensors)?,
+                    meta.inputs.clone(),
+                    meta.targets.clone(),
+                    meta.best_epoch.unwrap_or(0),
+                ))
             }
             ModelKind::Linear => Regressor::Linear(LinearRegression {
                 inputs: meta.inputs.clone(),

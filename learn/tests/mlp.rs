@@ -161,3 +161,42 @@ fn the_fused_adam_step_equals_the_textbook_one() {
     let moved = got.iter().zip(&start).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
     assert!(moved > 0.01, "the parameters moved ({moved})");
 }
+
+/// The network's spread of predictions, for scaling the q8 tolerance.
+fn spread(p: &[f32]) -> f32 {
+    let mean = p.iter().sum::<f32>() / p.len() as f32;
+    (p.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / p.len() as f32).sqrt()
+}
+
+#[test]
+fn folding_batch_norm_into_the_next_layer_predicts_what_the_network_does() {
+    // Widths that are not multiples of 32 exercise the padding of each layer's input.
+    let (d, v) = toy(300, 0.0).split_by_time(0.2).unwrap();
+    let config = MlpConfig { hidden: vec![40, 50], ..small(4, 20) };
+    let Regressor::Mlp(m) = train(&d, &v, config) else { unreachable!() };
+    let z = m.inputs.applied(&v.inputs);
+    let plain = m.net.predict_standardized(&z).unwrap();
+    let folded = stretchcap_learn::QuantizedMlp::folded_f32(&m.net).unwrap().predict_standardized(&z).unwrap();
+    let worst = plain.iter().zip(&folded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    assert!(worst < 1e-4 * spread(&plain).max(1.0), "folded differs by {worst}");
+}
+
+#[test]
+fn q8_predicts_close_to_f32_and_switching_back_restores_f32_exactly() {
+    let (d, v) = toy(400, 0.0).split_by_time(0.2).unwrap();
+    let mut m = train(&d, &v, MlpConfig { hidden: vec![64, 64, 32], ..small(6, 40) });
+    let f32_out = m.predict(&v.inputs).unwrap();
+    m.set_precision(stretchcap_learn::Precision::Q8).unwrap();
+    assert_eq!(m.precision(), stretchcap_learn::Precision::Q8);
+    let q8_out = m.predict(&v.inputs).unwrap();
+    let mean_diff = f32_out.iter().zip(&q8_out).map(|(a, b)| (a - b).abs()).sum::<f32>() / f32_out.len() as f32;
+    let s = spread(&f32_out);
+    assert!(mean_diff > 0.0, "q8 should not be bit-identical to f32");
+    assert!(mean_diff < 0.01 * s, "q8 differs from f32 by {mean_diff} mm on average (outputs spread {s} mm)");
+    m.set_precision(stretchcap_learn::Precision::F32).unwrap();
+    assert_eq!(m.predict(&v.inputs).unwrap(), f32_out);
+    // The baselines refuse it, naming the kind.
+    let mut lr = Regressor::Linear(stretchcap_learn::LinearRegression::fit(&d, 0.0).unwrap());
+    let e = lr.set_precision(stretchcap_learn::Precision::Q8).unwrap_err().to_string();
+    assert!(e.contains("q8") && e.contains("linear"), "{e}");
+}

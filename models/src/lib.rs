@@ -100,7 +100,8 @@ pub fn load_model(path: &Path) -> Result<LoadedModel, ModelFileError> {
     let weights = dir.join(WEIGHTS_FILE);
     let bytes = std::fs::read(&weights).map_err(io_err(&weights))?;
     let tensors = tensors_from_bytes(&bytes).map_err(|e| content(&weights, e))?;
-    let regressor = Regressor::from_parts(&tensors, &card.regressor).map_err(|e| content(&weights, e))?;
+    let mut regressor = Regressor::from_parts(&tensors, &card.regressor).map_err(|e| content(&weights, e))?;
+    regressor.set_precision(card.inference_precision).map_err(|e| content(&card_path, e))?;
     Ok(LoadedModel { regressor, card })
 }
 

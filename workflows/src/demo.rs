@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use crate::{Context, bail};
 use stretchcap_emulators::shipped::load_scenario;
-use stretchcap_learn::ModelKind;
+use stretchcap_learn::{ModelKind, Precision};
 use stretchcap_models::load_model;
 use stretchcap_schemas::streams::{ModelPrediction, ReconstructedMesh, ReconstructionLatency};
 use stretchcap_sessions::StreamReader;
@@ -54,6 +54,10 @@ pub struct DemoSpec {
     /// MLP epochs at most (default: 150, or 300 with `--full`).
     #[cfg_attr(feature = "clap", arg(long))]
     pub epochs: Option<usize>,
+    /// The precision the MLP predicts in, live and in the scores (`q8`: 8-bit weights,
+    /// `docs/learning.md`).
+    #[cfg_attr(feature = "clap", arg(long, default_value = "f32"))]
+    pub precision: Precision,
     /// No progress bars.
     #[cfg_attr(feature = "clap", arg(long))]
     pub quiet: bool,
@@ -102,6 +106,7 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
             patience: 25,
             fresh: true,
             quiet: true,
+            precision: if kind == ModelKind::Mlp { args.precision } else { Precision::F32 },
             ..TrainSpec::new(vec![train_dir.clone()])
         };
         let what = format!("training the {} on {} rows", kind.as_str(), set.rows.len());
@@ -158,7 +163,10 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         train_s: args.train_s,
         test_s: args.test_s,
         train_rows: set.rows.len(),
-        hidden: hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
+        hidden: match args.precision {
+            Precision::F32 => hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
+            p => format!("{} (predicting in {p})", hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(",")),
+        },
         rows,
         latency,
         replay_identical: same,

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::Context;
-use stretchcap_learn::ErrorStats;
+use stretchcap_learn::{ErrorStats, Precision};
 use stretchcap_models::{LoadedModel, load_model};
 use stretchcap_sessions::Manifest;
 use stretchcap_stages::training_data::{load_training_set, sensor_identity, session_layout};
@@ -26,6 +26,10 @@ pub struct EvalSpec {
     /// Where the error-over-time plot goes (default: MODEL/eval-SESSION_ID.svg).
     #[cfg_attr(feature = "clap", arg(long))]
     pub plot: Option<PathBuf>,
+    /// Predict in this precision instead of the one the model's card names (to measure
+    /// what `q8` costs).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub precision: Option<Precision>,
 }
 
 /// A model's errors on one session.
@@ -87,6 +91,8 @@ pub fn error_plot(e: &Evaluation, model: &str) -> Result<String, ChartError> {
 pub struct Evaluated {
     /// The regressor's kind (`mlp`, `linear`, `svr`).
     pub kind: String,
+    /// The precision it predicted in.
+    pub precision: Precision,
     /// The scores.
     pub evaluation: Evaluation,
     /// The error-over-time plot.
@@ -95,7 +101,10 @@ pub struct Evaluated {
 
 /// Scores the model `args.model` on `args.session` and draws its error over time.
 pub fn eval(args: &EvalSpec) -> crate::Result<Evaluated> {
-    let model = load_model(&args.model)?;
+    let mut model = load_model(&args.model)?;
+    if let Some(p) = args.precision {
+        model.regressor.set_precision(p)?;
+    }
     let e = evaluate(&model, &args.session)?;
     let kind = model.card.regressor.kind.as_str();
     let plot = args.plot.clone().unwrap_or_else(|| {
@@ -107,5 +116,5 @@ pub fn eval(args: &EvalSpec) -> crate::Result<Evaluated> {
         dir.join(format!("eval-{}.svg", e.session_id))
     });
     std::fs::write(&plot, error_plot(&e, kind)?).with_context(|| format!("writing {}", plot.display()))?;
-    Ok(Evaluated { kind: kind.to_string(), evaluation: e, plot })
+    Ok(Evaluated { kind: kind.to_string(), precision: model.regressor.precision(), evaluation: e, plot })
 }

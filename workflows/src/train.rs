@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use crate::{Context, Observer, bail};
 use stretchcap_actors::{Spawner, SystemClock};
-use stretchcap_learn::{AdamParams, CARD_VERSION, MlpConfig, ModelCard, ModelKind, SvrParams, default_grid};
+use stretchcap_learn::{AdamParams, CARD_VERSION, MlpConfig, ModelCard, ModelKind, Precision, SvrParams, default_grid};
 use stretchcap_models::{CARD_FILE, CHECKPOINT_DIR, remove_checkpoint, save_model};
 use stretchcap_schemas::streams::TrainingEpoch;
 use stretchcap_sessions::{Anchors, FlushPolicy, Manifest, Session, SessionState};
@@ -59,6 +59,10 @@ pub struct TrainSpec {
     /// SVR candidates as `C:gamma:epsilon` (default: C ∈ {1, 10} × γ ∈ {¼, 1, 4}/cells, ε 0.1).
     #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', value_parser = svr_candidate))]
     pub svr: Vec<SvrParams>,
+    /// The precision the saved model predicts in (`q8`: BatchNorm folded, weights in 8-bit
+    /// blocks, about 3x faster batch-1 prediction; MLP only; `docs/benchmarks.md`).
+    #[cfg_attr(feature = "clap", arg(long, default_value = "f32"))]
+    pub precision: Precision,
     /// Checkpoint the MLP every this many epochs.
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 5))]
     pub checkpoint_every: usize,
@@ -105,6 +109,7 @@ impl TrainSpec {
             validation: 0.15,
             ridge: 0.0,
             svr: Vec::new(),
+            precision: Precision::F32,
             checkpoint_every: 5,
             fresh: false,
             reuse: false,
@@ -171,6 +176,9 @@ fn finished_model(dir: &Path, config: &serde_json::Value) -> Option<ModelCard> {
 /// Trains as `args` say on `set` (read from `args.sessions`); used by `train`, `study` and
 /// `demo` alike. Epochs are reported to `observer` as progress.
 pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> crate::Result<Trained> {
+    if args.precision != Precision::F32 && args.model != ModelKind::Mlp {
+        bail!("--precision {} is for MLPs; a {} model predicts in f32", args.precision, args.model.as_str());
+    }
     let dir = match &args.out {
         Some(d) => d.clone(),
         None => args.sessions[0].join("models").join(args.model.as_str()),
@@ -268,6 +276,8 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         Err(other) => bail!("the trainer did not run: {other} (stages: {status})"),
     };
     let (_, meta) = outcome.regressor.to_parts()?;
+    let mut regressor = outcome.regressor;
+    regressor.set_precision(args.precision)?;
     let card = ModelCard {
         format_version: CARD_VERSION,
         software_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -275,8 +285,9 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         sessions: set.sessions.clone(),
         regressor: meta,
         fit: outcome.fit,
+        inference_precision: args.precision,
     };
-    save_model(&dir, &outcome.regressor, &card)?;
+    save_model(&dir, &regressor, &card)?;
     remove_checkpoint(&dir)?;
     session.note_derived(
         "train",

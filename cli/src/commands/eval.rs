@@ -12,6 +12,7 @@ pub fn run(args: EvalSpec) -> anyhow::Result<()> {
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "model": kind,
+                "precision": done.precision,
                 "session": e.session_id,
                 "frames": s.frames,
                 "samples": s.samples,
@@ -24,7 +25,8 @@ pub fn run(args: EvalSpec) -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "{kind} on {}: {} frames, {} marker samples: mean {:.2} mm, std {:.2} mm, max {:.2} mm (plot: {})",
+            "{kind} ({}) on {}: {} frames, {} marker samples: mean {:.2} mm, std {:.2} mm, max {:.2} mm (plot: {})",
+            done.precision,
             e.session_id,
             s.frames,
             s.samples,

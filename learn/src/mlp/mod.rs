@@ -5,10 +5,12 @@
 
 mod adam;
 mod network;
+mod quantized;
 mod train;
 
 pub use adam::{Adam, AdamParams};
 pub use network::Mlp;
+pub use quantized::{Precision, QuantizedMlp};
 pub use train::{EpochReport, MlpTrainer, TrainerState};
 
 use serde::{Deserialize, Serialize};

@@ -19,6 +19,15 @@ struct Block {
     norm: BatchNorm,
 }
 
+/// A linear layer's weights as plain values: `[n_out, n_in]` row-major, and its bias.
+#[derive(Debug)]
+pub(crate) struct Affine {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub n_out: usize,
+    pub n_in: usize,
+}
+
 /// The MLP on standardized inputs, producing standardized outputs.
 #[derive(Debug)]
 pub struct Mlp {
@@ -167,6 +176,43 @@ impl Mlp {
         }
         let x = Tensor::from_slice(inputs, (rows, self.n_inputs), &Device::Cpu)?;
         Ok(self.forward(&x, false)?.flatten_all()?.to_vec1::<f32>()?)
+    }
+
+    /// Each linear layer (hidden ones, then the output) as row-major `[out, in]` weights,
+    /// biases, `out` and `in`.
+    pub(crate) fn affine_layers(&self) -> Result<Vec<Affine>> {
+        let linears = self.blocks.iter().map(|b| &b.linear).chain(std::iter::once(&self.out));
+        let mut out = Vec::with_capacity(self.blocks.len() + 1);
+        for l in linears {
+            let (n_out, n_in) = l.weight().dims2()?;
+            let w = l.weight().flatten_all()?.to_vec1::<f32>()?;
+            let b = match l.bias() {
+                Some(b) => b.to_vec1::<f32>()?,
+                None => vec![0.0; n_out],
+            };
+            out.push(Affine { weight: w, bias: b, n_out, n_in });
+        }
+        Ok(out)
+    }
+
+    /// Each BatchNorm in evaluation mode as a per-unit scale and shift:
+    /// `y = s ⊙ x + t` with `s = γ / √(var + ε)` and `t = β − s ⊙ mean`.
+    pub(crate) fn norm_affines(&self) -> Result<Vec<(Vec<f32>, Vec<f32>)>> {
+        let eps = self.config.batch_norm_eps;
+        let mut out = Vec::with_capacity(self.blocks.len());
+        for b in &self.blocks {
+            let mean = b.norm.running_mean().to_vec1::<f32>()?;
+            let var = b.norm.running_var().to_vec1::<f32>()?;
+            let (gamma, beta) = match b.norm.weight_and_bias() {
+                Some((g, b)) => (g.to_vec1::<f32>()?, b.to_vec1::<f32>()?),
+                None => (vec![1.0; mean.len()], vec![0.0; mean.len()]),
+            };
+            let s: Vec<f32> =
+                gamma.iter().zip(&var).map(|(g, v)| (f64::from(*g) / (f64::from(*v) + eps).sqrt()) as f32).collect();
+            let t = beta.iter().zip(&s).zip(&mean).map(|((be, s), m)| be - s * m).collect();
+            out.push((s, t));
+        }
+        Ok(out)
     }
 
     /// Every tensor by name: the trainable ones and BatchNorm's running statistics.

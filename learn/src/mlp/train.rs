@@ -255,6 +255,6 @@ impl MlpTrainer {
             Some(b) => Mlp::from_tensors(&self.config, ni, no, b)?,
             None => self.net,
         };
-        Ok(TrainedMlp { net, inputs: self.inputs, targets: self.targets, best_epoch: self.state.best_epoch })
+        Ok(TrainedMlp::new(net, self.inputs, self.targets, self.state.best_epoch))
     }
 }
