@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use stretchcap_emulators::shipped::load_scenario;
-use stretchcap_learn::{Dataset, LinearRegression, MlpConfig, MlpTrainer, Regressor};
+use stretchcap_learn::{Dataset, LinearRegression, MlpConfig, MlpTrainer, Precision, Regressor};
 use stretchcap_reconstruct::{ReconstructParams, Reconstructor};
 use stretchcap_stages::label_take::marker_model;
 
@@ -53,7 +53,9 @@ pub struct LiveModel {
     pub name: String,
     /// Hidden widths (empty for the linear model).
     pub hidden: Vec<usize>,
-    /// Weights, MB of f32.
+    /// The precision it predicts in (`f32`, `q8`).
+    pub precision: Precision,
+    /// Weights as the prediction reads them, MB.
     pub weights_mb: f64,
     /// The least time a prediction can take, reading every weight once from DRAM, ms.
     pub floor_dram_ms: f64,
@@ -95,6 +97,9 @@ pub struct Args {
     /// MLP sizes to time, as hidden widths separated by `/` (the paper's first).
     #[cfg_attr(feature = "clap", arg(long, default_value = "2048,2048,2048,1024/512,512,512,256/256,256,256,128"))]
     sizes: String,
+    /// The precisions each MLP is timed in.
+    #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', default_value = "f32,q8"))]
+    precisions: Vec<Precision>,
 }
 
 fn ms(d: std::time::Duration) -> f64 {
@@ -133,6 +138,17 @@ fn synthetic(cells: usize, markers: usize, rows: usize) -> stretchcap_workflows:
     Ok(d)
 }
 
+/// The bytes a prediction reads: the quantized blocks, or every parameter as f32.
+fn weight_bytes(regressor: &Regressor, cells: usize, outputs: usize) -> usize {
+    match regressor {
+        Regressor::Mlp(m) => match &m.quantized {
+            Some(q) => q.weight_bytes(),
+            None => m.net.config().parameters(cells, outputs) * 4,
+        },
+        _ => (cells + 1) * outputs * 4,
+    }
+}
+
 /// Runs `bench live`.
 pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
     let loaded = load_scenario(&a.scenario, None)?;
@@ -142,60 +158,71 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
     let (cached_one, cached_all) = read_bandwidth(43 << 20);
     let data = synthetic(cells, markers, 600)?;
     let (train, validation) = data.split_by_time(0.2)?;
-    let mut models: Vec<(String, Vec<usize>, Regressor, usize)> = Vec::new();
+    let mut models: Vec<(String, Vec<usize>, Regressor)> = Vec::new();
     for size in a.sizes.split('/').filter(|s| !s.is_empty()) {
         let hidden: Vec<usize> = size.split(',').map(str::parse).collect::<Result<_, _>>()?;
         let config = MlpConfig { hidden: hidden.clone(), max_epochs: 1, ..MlpConfig::default() };
-        let params = config.parameters(cells, 3 * markers);
         let mut trainer = MlpTrainer::new(&train, &validation, config)?;
         trainer.run_epoch()?;
-        models.push((format!("MLP {size}"), hidden, Regressor::Mlp(trainer.finish()?), params));
+        models.push((format!("MLP {size}"), hidden, Regressor::Mlp(trainer.finish()?)));
     }
     let linear = Regressor::Linear(LinearRegression::fit(&train, 0.0)?);
-    models.push(("linear".into(), Vec::new(), linear, (cells + 1) * 3 * markers));
+    models.push(("linear".into(), Vec::new(), linear));
     let mut rows = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    for (name, hidden, regressor, params) in models {
-        let mut r =
-            Reconstructor::new(Arc::new(regressor), &model.mesh, &model.marker_vertices, ReconstructParams::default())?;
-        let (mut predict, mut deform, mut total) = (Vec::new(), Vec::new(), Vec::new());
-        for i in 0..a.frames + 10 {
-            let row: Vec<f64> = data.input(rng.random_range(0..data.len())).iter().map(|&c| f64::from(c)).collect();
-            let t = Instant::now();
-            let m = r.predict(&row)?;
-            let tp = t.elapsed();
-            let v = r.deform(&m)?;
-            let tt = t.elapsed();
-            std::hint::black_box(v);
-            if i >= 10 {
-                predict.push(ms(tp));
-                deform.push(ms(tt - tp));
-                total.push(ms(tt));
+    for (name, hidden, mut regressor) in models {
+        let precisions = if hidden.is_empty() { vec![Precision::F32] } else { a.precisions.clone() };
+        for precision in precisions {
+            regressor.set_precision(precision)?;
+            let bytes = weight_bytes(&regressor, cells, 3 * markers);
+            let shared = Arc::new(regressor);
+            let mut r =
+                Reconstructor::new(shared.clone(), &model.mesh, &model.marker_vertices, ReconstructParams::default())?;
+            let (mut predict, mut deform, mut total) = (Vec::new(), Vec::new(), Vec::new());
+            for i in 0..a.frames + 10 {
+                let row: Vec<f64> = data.input(rng.random_range(0..data.len())).iter().map(|&c| f64::from(c)).collect();
+                let t = Instant::now();
+                let m = r.predict(&row)?;
+                let tp = t.elapsed();
+                let v = r.deform(&m)?;
+                let tt = t.elapsed();
+                std::hint::black_box(v);
+                if i >= 10 {
+                    predict.push(ms(tp));
+                    deform.push(ms(tt - tp));
+                    total.push(ms(tt));
+                }
             }
+            drop(r);
+            regressor = Arc::into_inner(shared).ok_or_else(|| {
+                stretchcap_workflows::Error::msg("the reconstructor kept a reference to its regressor")
+            })?;
+            for v in [&mut predict, &mut deform, &mut total] {
+                v.sort_by(f64::total_cmp);
+            }
+            let mb = bytes as f64 / 1e6;
+            let floor = mb * 1e6 / (all * 1e9) * 1e3;
+            let floor_cached = mb * 1e6 / (cached_all * 1e9) * 1e3;
+            let p = quantile(&predict, 0.5);
+            let label = if precision == Precision::F32 { name.clone() } else { format!("{name} ({precision})") };
+            rows.push(LiveModel {
+                name: label,
+                hidden: hidden.clone(),
+                precision,
+                weights_mb: mb,
+                floor_dram_ms: floor,
+                floor_cache_ms: floor_cached,
+                predict_ms_median: p,
+                predict_over_floor: p / floor,
+                deform_ms_median: quantile(&deform, 0.5),
+                total_ms: TotalMs {
+                    median: quantile(&total, 0.5),
+                    p90: quantile(&total, 0.9),
+                    p99: quantile(&total, 0.99),
+                    max: total.last().copied().unwrap_or(f64::NAN),
+                },
+            });
         }
-        for v in [&mut predict, &mut deform, &mut total] {
-            v.sort_by(f64::total_cmp);
-        }
-        let mb = params as f64 * 4.0 / 1e6;
-        let floor = mb * 1e6 / (all * 1e9) * 1e3;
-        let floor_cached = mb * 1e6 / (cached_all * 1e9) * 1e3;
-        let p = quantile(&predict, 0.5);
-        rows.push(LiveModel {
-            name,
-            hidden,
-            weights_mb: mb,
-            floor_dram_ms: floor,
-            floor_cache_ms: floor_cached,
-            predict_ms_median: p,
-            predict_over_floor: p / floor,
-            deform_ms_median: quantile(&deform, 0.5),
-            total_ms: TotalMs {
-                median: quantile(&total, 0.5),
-                p90: quantile(&total, 0.9),
-                p99: quantile(&total, 0.99),
-                max: total.last().copied().unwrap_or(f64::NAN),
-            },
-        });
     }
     Ok(LiveFigures {
         layout: loaded.layout.name.clone(),
