@@ -240,14 +240,19 @@ impl AcquisitionGraph {
                             spawner.edge("board->board_readings", "recorder", &readings),
                             spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
                         ],
-                        cells: [
-                            spawner.edge("board->cell_frames", "recorder", &cells),
-                            spawner.edge("board->synchronizer", "synchronizer", &sync),
-                        ]
-                        .into_iter()
-                        .chain(reconstructor.iter().map(|r| spawner.edge("board->reconstructor", "reconstructor", r)))
-                        .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
-                        .collect(),
+                        // The live path first: the board sends to its edges in turn, so a
+                        // recorder busy opening its files does not hold a round back from
+                        // the reconstructor (it did: the first second of a take queued rounds
+                        // for up to 20 ms).
+                        cells: reconstructor
+                            .iter()
+                            .map(|r| spawner.edge("board->reconstructor", "reconstructor", r))
+                            .chain([
+                                spawner.edge("board->cell_frames", "recorder", &cells),
+                                spawner.edge("board->synchronizer", "synchronizer", &sync),
+                            ])
+                            .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
+                            .collect(),
                     },
                 },
             )
