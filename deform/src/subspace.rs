@@ -75,7 +75,8 @@ pub struct SubspaceSolution {
     /// The handles' transforms, `4·handles × 3` (warm start for the next frame).
     pub transforms: Mat<f64>,
     /// The (cluster) ARAP energy after each iteration (at least one runs: the start need
-    /// not meet the constraints, every iterate does).
+    /// not meet the constraints, every iterate does); empty when
+    /// [`SubspaceParams::energies`] is off.
     pub energies: Vec<f64>,
     /// Whether this solve factored a new constraint set.
     pub factored: bool,
