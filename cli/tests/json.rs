@@ -86,7 +86,10 @@ fn every_bench_prints_one_json_document_with_its_figures() {
     let v = bench(&["live", "--scenario", "wrist", "--frames", "5", "--sizes", "64,64"]);
     let models = v["models"].as_array().unwrap();
     assert_eq!(models[0]["hidden"], serde_json::json!([64, 64]), "{v}");
-    assert_eq!(models[1]["hidden"], serde_json::json!([]), "{v}");
+    assert_eq!((models[0]["precision"].as_str(), models[1]["precision"].as_str()), (Some("f32"), Some("q8")), "{v}");
+    assert_eq!(models[1]["hidden"], serde_json::json!([64, 64]), "{v}");
+    assert!(models[1]["weights_mb"].as_f64() < models[0]["weights_mb"].as_f64(), "q8 reads fewer bytes: {v}");
+    assert_eq!(models[2]["hidden"], serde_json::json!([]), "{v}");
     for field in ["median", "p99", "max"] {
         assert!(models[0]["total_ms"][field].as_f64().unwrap() > 0.0, "{field}: {v}");
     }
