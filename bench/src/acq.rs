@@ -37,8 +37,8 @@ pub struct AcquisitionFigures {
     pub board_rounds_per_s: f64,
     /// Board readings recorded per second.
     pub readings_per_s: f64,
-    /// The mocap rate over the paper's 240 Hz.
-    pub x_mocap_240_hz: f64,
+    /// The mocap rate over the paper's (100 Hz, [`crate::PAPER_MOCAP_HZ`]).
+    pub x_mocap_100_hz: f64,
     /// The round rate over the paper's 8 Hz.
     pub x_board_8_hz: f64,
     /// The lesser of the two: how many times the paper's rates the graph sustained.
@@ -91,7 +91,7 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
         + packets.saturating_sub(rows("mocap_frames"));
     let (frames, rounds, readings) =
         (rows("mocap_frames") as f64, rows("cell_frames") as f64, rows("board_readings") as f64);
-    let (x_mocap, x_board) = (frames / wall / 240.0, rounds / wall / 8.0);
+    let (x_mocap, x_board) = (frames / wall / crate::PAPER_MOCAP_HZ, rounds / wall / 8.0);
     Ok(AcquisitionFigures {
         scenario: scenario.to_string(),
         seconds,
@@ -101,7 +101,7 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
         mocap_frames_per_s: frames / wall,
         board_rounds_per_s: rounds / wall,
         readings_per_s: readings / wall,
-        x_mocap_240_hz: x_mocap,
+        x_mocap_100_hz: x_mocap,
         x_board_8_hz: x_board,
         x_paper: x_mocap.min(x_board),
         lost,
@@ -110,7 +110,7 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
 
 impl Table for AcquisitionFigures {
     fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
-        row!(out, "| take | wall s | mocap frames/s | × 240 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
+        row!(out, "| take | wall s | mocap frames/s | × 100 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
         row!(out, "|---|---|---|---|---|---|---|---|");
         row!(
             out,
@@ -121,7 +121,7 @@ impl Table for AcquisitionFigures {
             self.take_mocap_frames,
             self.wall_s,
             self.mocap_frames_per_s,
-            self.x_mocap_240_hz,
+            self.x_mocap_100_hz,
             self.board_rounds_per_s,
             self.x_board_8_hz,
             self.readings_per_s,

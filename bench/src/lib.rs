@@ -65,8 +65,8 @@ use stretchcap_workflows::Context;
 fn mocap_frame(i: u64, markers: i32) -> MocapFrame {
     MocapFrame {
         frame: FrameIndex(i),
-        mocap_time_s: i as f64 / 240.0,
-        transmit_time_s: i as f64 / 240.0 + 0.003,
+        mocap_time_s: i as f64 / PAPER_MOCAP_HZ,
+        transmit_time_s: i as f64 / PAPER_MOCAP_HZ + 0.003,
         host_time_ns: HostTimeNs(i * 4_166_667),
         markers: (0..markers)
             .map(|m| MocapMarker {
@@ -91,6 +91,10 @@ fn dir_size(dir: &std::path::Path) -> u64 {
         })
         .sum()
 }
+
+/// The mocap rate the paper's figures imply (17,000 frames in 3 minutes, an OptiTrack
+/// camera's 100 Hz; `docs/simulator.md`, "Rates and sizes against the paper").
+pub const PAPER_MOCAP_HZ: f64 = 100.0;
 
 /// `bench store`'s figures.
 #[derive(Debug, Clone, Serialize)]
@@ -117,8 +121,8 @@ pub struct StoreFigures {
     pub on_disk_mb: f64,
     /// Rows read back per second.
     pub read_rows_per_s: f64,
-    /// Write rate over the paper's 240 Hz mocap stream.
-    pub x_mocap_240_hz: f64,
+    /// Write rate over the paper's mocap stream (100 Hz: 17,000 frames in 3 minutes).
+    pub x_mocap_100_hz: f64,
 }
 
 /// `bench store`: sustained write throughput of the session store for `rows` mocap rows of
@@ -165,7 +169,7 @@ pub fn store(rows: u64, markers: i32, dir: Option<PathBuf>) -> stretchcap_workfl
         segments: stats.segments,
         on_disk_mb: on_disk as f64 / 1e6,
         read_rows_per_s: rows as f64 / read_elapsed,
-        x_mocap_240_hz: rows as f64 / elapsed / 240.0,
+        x_mocap_100_hz: rows as f64 / elapsed / PAPER_MOCAP_HZ,
     })
 }
 
@@ -191,7 +195,11 @@ impl Table for StoreFigures {
             self.on_disk_mb,
             self.read_rows_per_s,
         );
-        row!(out, "(paper's mocap rate: 240 frames/s, so the store sustains {:.0}x it)", self.x_mocap_240_hz);
+        row!(
+            out,
+            "(the paper's mocap rate: about 100 frames/s, 17,000 in 3 minutes, so the store sustains {:.0}x it)",
+            self.x_mocap_100_hz
+        );
         Ok(())
     }
 }

@@ -13,7 +13,9 @@ pub struct RawSerialChunk {
     pub host_time_ns: HostTimeNs,
     /// Chunk number since the recording began.
     pub seq: u64,
-    /// The bytes.
+    /// The bytes (serialized as one byte string, not a sequence of numbers: serde_arrow
+    /// then appends them to the Binary column in one copy instead of one call a byte).
+    #[serde(with = "serde_bytes")]
     pub bytes: Vec<u8>,
 }
 
@@ -43,7 +45,8 @@ pub struct RawDatagram {
     pub seq: u64,
     /// The sender, `ip:port`.
     pub source: String,
-    /// The datagram.
+    /// The datagram (one byte string, as [`RawSerialChunk::bytes`]).
+    #[serde(with = "serde_bytes")]
     pub bytes: Vec<u8>,
 }
 
