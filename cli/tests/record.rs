@@ -24,6 +24,29 @@ fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     REAL_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
+/// The board emulator (the wrist scenario, seed 3) for `seconds` on a pty linked at `link`,
+/// writing its take's truth to `take` if given.
+fn start_board(link: &std::path::Path, seconds: &str, take: Option<&std::path::Path>) -> std::process::Child {
+    let mut board = Command::new(env!("CARGO_BIN_EXE_stretchcap"));
+    board.args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", seconds]);
+    board.args(["--link", link.to_str().unwrap()]);
+    if let Some(take) = take {
+        board.args(["--take", take.to_str().unwrap()]);
+    }
+    board.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap()
+}
+
+/// Waits until the board emulator's pty link exists (at most 5 s).
+fn wait_for_link(link: &std::path::Path) {
+    for _ in 0..100 {
+        if link.exists() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("the board emulator made no pty link at {} in 5 s", link.display());
+}
+
 fn free_udp_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
@@ -35,13 +58,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
     let dir = tempfile::tempdir().unwrap();
     let link = dir.path().join("board-tty");
     let (command, data) = (free_udp_port(), free_udp_port());
-    let mut board = Command::new(exe)
-        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "9"])
-        .args(["--link", link.to_str().unwrap(), "--take", dir.path().join("board-take.json").to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut board = start_board(&link, "9", Some(&dir.path().join("board-take.json")));
     let mut mocap = Command::new(exe)
         .args(["sim", "mocap", "--scenario", "wrist", "--seed", "3", "--duration", "9"])
         .args(["--command", &format!("127.0.0.1:{command}"), "--data", &format!("127.0.0.1:{data}")])
@@ -50,12 +67,7 @@ fn record_captures_the_emulators_through_pty_and_udp() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    for _ in 0..100 {
-        if link.exists() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_link(&link);
     let layout = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/prototype-92.toml");
     let config = dir.path().join("lab.toml");
     std::fs::write(
@@ -206,19 +218,8 @@ fn record_fails_loudly_when_a_source_cannot_start() {
 
     // The board emulator runs, but the NatNet data port is taken.
     let link = dir.path().join("board-tty");
-    let mut board = Command::new(exe)
-        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "20"])
-        .args(["--link", link.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    for _ in 0..100 {
-        if link.exists() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut board = start_board(&link, "20", None);
+    wait_for_link(&link);
     let holder = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     let taken = holder.local_addr().unwrap().port();
     let out = dir.path().join("taken");
@@ -254,13 +255,7 @@ fn record_mocap_as(dir: &std::path::Path, multicast: bool, natnet: &str) -> (Vec
     let tag = format!("{}-{natnet}", if multicast { "multicast" } else { "unicast" });
     let link = dir.join(format!("tty-{tag}"));
     let (command, data) = (free_udp_port(), free_udp_port());
-    let mut board = Command::new(exe)
-        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "8"])
-        .args(["--link", link.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut board = start_board(&link, "8", None);
     let mut mocap = Command::new(exe);
     mocap.args(["sim", "mocap", "--scenario", "wrist", "--seed", "3", "--duration", "8", "--natnet", natnet]);
     mocap.args(["--command", &format!("127.0.0.1:{command}"), "--data", &format!("127.0.0.1:{data}")]);
@@ -268,12 +263,7 @@ fn record_mocap_as(dir: &std::path::Path, multicast: bool, natnet: &str) -> (Vec
         mocap.args(["--multicast", &format!("239.255.42.99:{data}")]);
     }
     let mut mocap = mocap.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-    for _ in 0..100 {
-        if link.exists() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_link(&link);
     let out = dir.join(&tag);
     let o = Command::new(exe)
         .args(["record", "--config", lab_config(dir, link.to_str().unwrap(), command, 0).to_str().unwrap()])
@@ -367,19 +357,8 @@ fn live_reconstructs_from_the_board_alone_and_reports_json() {
         assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
     }
     let link = dir.path().join("board-tty");
-    let mut board = Command::new(exe)
-        .args(["sim", "board", "--scenario", "wrist", "--seed", "3", "--duration", "8"])
-        .args(["--link", link.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    for _ in 0..100 {
-        if link.exists() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut board = start_board(&link, "8", None);
+    wait_for_link(&link);
     let out = dir.path().join("live");
     // The config names a mocap; `live` does not use it (nothing listens on its ports).
     let config = lab_config(dir.path(), link.to_str().unwrap(), free_udp_port(), 0);
