@@ -25,7 +25,7 @@ use std::sync::Arc;
 use faer::Mat;
 use faer::linalg::solvers::{PartialPivLu, Solve};
 
-use crate::biharmonic::{BiharmonicCoordinates, biharmonic_coordinates};
+use crate::biharmonic::biharmonic_coordinates;
 use crate::laplacian::cotangent_weights;
 use crate::rotation::{M3, best_rotation};
 use crate::trimesh::sub;
@@ -84,28 +84,17 @@ pub struct SubspaceSolution {
 
 /// `[pᵀ 1] M` for a vertex at rest position `p` and its blended transform `M` as a row
 /// of 12 (`M[3k + c]` = row `k`, column `c`).
-fn apply(p: [f64; 3], m: &[f64; 12]) -> [f64; 3] {
+fn apply(p: [f64; 3], m: &[f64]) -> [f64; 3] {
     [0, 1, 2].map(|c| p[0] * m[c] + p[1] * m[3 + c] + p[2] * m[6 + c] + m[9 + c])
-}
-
-/// `Σ_j w_j T'_j`: one vertex's blend of the handles' transforms.
-fn blend(w: &[f64], rows: &[[f64; 12]]) -> [f64; 12] {
-    let mut acc = [0.0; 12];
-    for (wj, t) in w.iter().zip(rows) {
-        for c in 0..12 {
-            acc[c] += wj * t[c];
-        }
-    }
-    acc
 }
 
 /// The subspace ARAP model of one rest mesh and handle set.
 pub struct SubspaceArap {
-    coordinates: BiharmonicCoordinates,
+    /// The handle vertices, in column order of the coordinates.
+    handles: Vec<u32>,
     rest: Vec<[f64; 3]>,
-    /// The coordinates `W` row-major (vertex after vertex), for single vertices.
-    weights_by_vertex: Vec<f64>,
-    /// `Wᵀ` (handles × vertices), as [`SubspaceArap::positions`] multiplies it.
+    /// The biharmonic coordinates transposed, `Wᵀ` (handles × vertices): column `i` is
+    /// vertex `i`'s weights, as [`SubspaceArap::positions`] multiplies them.
     weights_t: Mat<f64>,
     /// `M` (12 × vertices), kept between frames so a frame allocates no large buffer.
     blended: std::cell::RefCell<Mat<f64>>,
@@ -190,13 +179,11 @@ impl SubspaceArap {
             }
         }
         let mean_diag = (0..4 * m).map(|c| q[(c, c)]).sum::<f64>() / (4 * m) as f64;
-        let weights_by_vertex = (0..n).flat_map(|i| (0..m).map(move |j| w[(i, j)])).collect();
         let weights_t = w.transpose().to_owned();
         let epsilon = params.proximal * mean_diag.max(1e-300);
         Ok(SubspaceArap {
-            coordinates,
+            handles: coordinates.handles,
             rest: mesh.vertices.clone(),
-            weights_by_vertex,
             blended: std::cell::RefCell::new(Mat::zeros(12, n)),
             weights_t,
             q,
@@ -213,7 +200,7 @@ impl SubspaceArap {
 
     /// The handle vertices, in order.
     pub fn handles(&self) -> &[u32] {
-        &self.coordinates.handles
+        &self.handles
     }
 
     /// Constraint sets whose KKT system is factored and kept.
@@ -226,8 +213,7 @@ impl SubspaceArap {
     /// as a row of 12): the same sums as `B T` in another order, reading `W` (a quarter of
     /// `B`'s bytes, so that it stays in cache beside a large model's weights).
     pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
-        let rows = self.transform_rows(transforms);
-        let t = Mat::from_fn(12, rows.len(), |c, j| rows[j][c]);
+        let t = self.transform_matrix(transforms);
         let mut blended = self.blended.borrow_mut();
         faer::linalg::matmul::matmul(
             blended.as_mut(),
@@ -237,34 +223,26 @@ impl SubspaceArap {
             1.0,
             faer::Par::Seq,
         );
-        let mut out = vec![[0.0; 3]; self.rest.len()];
-        for (i, (x, p)) in out.iter_mut().zip(&self.rest).enumerate() {
-            let m = &blended.col_as_slice(i)[..12];
-            for c in 0..3 {
-                x[c] = p[0] * m[c] + p[1] * m[3 + c] + p[2] * m[6 + c] + m[9 + c];
-            }
-        }
-        out
+        self.rest.iter().enumerate().map(|(i, &p)| apply(p, blended.col_as_slice(i))).collect()
     }
 
     /// The positions of some `vertices` only (e.g. the marker vertices), cheaper than all.
     pub fn vertex_positions(&self, transforms: &Mat<f64>, vertices: &[u32]) -> Vec<[f64; 3]> {
-        let rows = self.transform_rows(transforms);
-        let m = rows.len();
+        let t = self.transform_matrix(transforms);
         vertices
             .iter()
             .map(|&v| {
-                let v = v as usize;
-                apply(self.rest[v], &blend(&self.weights_by_vertex[v * m..(v + 1) * m], &rows))
+                let w = self.weights_t.col_as_slice(v as usize);
+                let m: [f64; 12] = std::array::from_fn(|c| w.iter().enumerate().map(|(j, wj)| wj * t[(c, j)]).sum());
+                apply(self.rest[v as usize], &m)
             })
             .collect()
     }
 
-    /// `T` (4·handles × 3) as one row of 12 per handle: rows `4j..4j + 4` side by side.
-    fn transform_rows(&self, transforms: &Mat<f64>) -> Vec<[f64; 12]> {
-        (0..self.coordinates.handles.len())
-            .map(|j| std::array::from_fn(|c| transforms[(4 * j + c / 3, c % 3)]))
-            .collect()
+    /// `T` (4·handles × 3) as `T'ᵀ` (12 × handles): column `j` is handle `j`'s 4 × 3
+    /// transform row after row.
+    fn transform_matrix(&self, transforms: &Mat<f64>) -> Mat<f64> {
+        Mat::from_fn(12, self.handles.len(), |c, j| transforms[(4 * j + c / 3, c % 3)])
     }
 
     /// The local step from `s = K T` (3·clusters × 3): per cluster the best rotation, times
@@ -321,7 +299,7 @@ impl SubspaceArap {
             a[(r, r)] += self.epsilon;
         }
         for (row, &h) in constrained.iter().enumerate() {
-            let p = self.rest[self.coordinates.handles[h] as usize];
+            let p = self.rest[self.handles[h] as usize];
             for k in 0..4 {
                 let v = if k == 3 { 1.0 } else { p[k] };
                 a[(m4 + row, 4 * h + k)] = v;
@@ -350,7 +328,7 @@ impl SubspaceArap {
         start: Option<&Mat<f64>>,
         iterations: usize,
     ) -> Result<SubspaceSolution, DeformError> {
-        let m = self.coordinates.handles.len();
+        let m = self.handles.len();
         let mut order: Vec<usize> = (0..targets.len()).collect();
         order.sort_by_key(|&i| targets[i].handle);
         let constrained: Vec<usize> = order.iter().map(|&i| targets[i].handle).collect();
@@ -374,8 +352,7 @@ impl SubspaceArap {
                 )));
             }
             None => {
-                let src: Vec<[f64; 3]> =
-                    targets.iter().map(|h| self.rest[self.coordinates.handles[h.handle] as usize]).collect();
+                let src: Vec<[f64; 3]> = targets.iter().map(|h| self.rest[self.handles[h.handle] as usize]).collect();
                 let dst: Vec<[f64; 3]> = targets.iter().map(|h| h.position).collect();
                 let rigid = procrustes(&src, &dst);
                 Mat::from_fn(4 * m, 3, |r, c| if r % 4 == 3 { rigid.t[c] } else { rigid.r[c][r % 4] })
