@@ -15,6 +15,17 @@ pub use train::{EpochReport, MlpTrainer, TrainerState};
 
 use serde::{Deserialize, Serialize};
 
+/// How many rows of `n_inputs` values `len` values make, refusing a partial row.
+fn whole_rows(len: usize, n_inputs: usize) -> crate::error::Result<usize> {
+    let rows = len / n_inputs.max(1);
+    if rows * n_inputs != len {
+        return Err(crate::error::LearnError::Data(format!(
+            "{len} input values is not a whole number of {n_inputs}-cell rows"
+        )));
+    }
+    Ok(rows)
+}
+
 /// The network's shape and its training settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -137,14 +137,7 @@ impl QuantizedMlp {
 
     /// Evaluation-mode outputs for row-major standardized inputs.
     pub fn predict_standardized(&self, inputs: &[f32]) -> Result<Vec<f32>> {
-        let rows = inputs.len() / self.n_inputs;
-        if rows * self.n_inputs != inputs.len() {
-            return Err(LearnError::Data(format!(
-                "{} input values is not a whole number of {}-cell rows",
-                inputs.len(),
-                self.n_inputs
-            )));
-        }
+        let rows = super::whole_rows(inputs.len(), self.n_inputs)?;
         if rows == 0 {
             return Ok(Vec::new());
         }
