@@ -163,9 +163,12 @@ pub fn demo(args: &DemoSpec, observer: &dyn Observer) -> crate::Result<Report> {
         train_s: args.train_s,
         test_s: args.test_s,
         train_rows: set.rows.len(),
-        hidden: match args.precision {
-            Precision::F32 => hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(","),
-            p => format!("{} (predicting in {p})", hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(",")),
+        hidden: {
+            let widths = hidden.iter().map(usize::to_string).collect::<Vec<_>>().join(",");
+            match args.precision {
+                Precision::F32 => widths,
+                p => format!("{widths} (predicting in {p})"),
+            }
         },
         rows,
         latency,
