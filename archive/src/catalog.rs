@@ -50,6 +50,9 @@ pub struct SessionRow {
     pub format_version: i32,
     /// The stretchcap version that pushed it.
     pub pushed_by: String,
+    /// The session's whole manifest (resolved config, layout, streams and their schema
+    /// versions, software), as JSON: what `train --archive` rebuilds a session from.
+    pub manifest_json: String,
 }
 
 impl SessionRow {
@@ -58,8 +61,9 @@ impl SessionRow {
         let annotations = read_annotations(dir)?;
         let (layout_name, layout_sha256) = match manifest.config.get("layout_toml").and_then(|v| v.as_str()) {
             Some(text) => {
-                let layout = stretchcap_sensor::Layout::from_toml(text, &format!("{}: config.layout_toml", dir.display()))
-                    .map_err(|e| ArchiveError::Session { path: dir.into(), detail: e.to_string() })?;
+                let layout =
+                    stretchcap_sensor::Layout::from_toml(text, &format!("{}: config.layout_toml", dir.display()))
+                        .map_err(|e| ArchiveError::Session { path: dir.into(), detail: e.to_string() })?;
                 (Some(layout.name.clone()), Some(layout.layout_sha256()))
             }
             None => (None, None),
@@ -91,6 +95,10 @@ impl SessionRow {
             software_version: manifest.software.version.clone(),
             format_version: i32::try_from(manifest.format_version).unwrap_or(i32::MAX),
             pushed_by: env!("CARGO_PKG_VERSION").into(),
+            manifest_json: serde_json::to_string(manifest).map_err(|e| ArchiveError::Session {
+                path: dir.into(),
+                detail: format!("writing its manifest as JSON: {e}"),
+            })?,
         })
     }
 }
@@ -132,6 +140,7 @@ pub fn sessions_schema() -> SchemaRef {
         s("software_version", false),
         Field::new("format_version", DataType::Int32, false),
         s("pushed_by", false),
+        s("manifest_json", false),
     ]))
 }
 
@@ -159,6 +168,7 @@ pub fn session_batch(row: &SessionRow) -> Result<RecordBatch> {
         s(&row.software_version),
         Arc::new(Int32Array::from(vec![row.format_version])) as ArrayRef,
         s(&row.pushed_by),
+        s(&row.manifest_json),
     ];
     RecordBatch::try_new(sessions_schema(), columns).map_err(|e| ArchiveError::Session {
         path: row.session_id.clone().into(),

@@ -36,7 +36,9 @@ pub fn delta_type(dt: &DataType) -> Option<DataType> {
         D::List(f) | D::LargeList(f) | D::FixedSizeList(f, _) | D::ListView(f) | D::LargeListView(f) => {
             D::List(Arc::new(delta_field(f)?))
         }
-        D::Struct(fields) => D::Struct(fields.iter().map(|f| delta_field(f).map(Arc::new)).collect::<Option<Fields>>()?),
+        D::Struct(fields) => {
+            D::Struct(fields.iter().map(|f| delta_field(f).map(Arc::new)).collect::<Option<Fields>>()?)
+        }
         D::Dictionary(_, values) => delta_type(values)?,
         _ => return None,
     })

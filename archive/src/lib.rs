@@ -22,6 +22,7 @@
 pub mod catalog;
 pub mod compat;
 pub mod error;
+pub mod export;
 pub mod location;
 pub mod push;
 pub mod query;
@@ -30,6 +31,7 @@ pub mod table;
 
 pub use catalog::SessionRow;
 pub use error::{ArchiveError, Result};
+pub use export::{ArchivedSession, export_stream, select_sessions};
 pub use location::Archive;
 pub use push::{SessionPush, default_rig, push_session};
 pub use query::{json_rows, list_tables, query, text_table};

@@ -65,6 +65,17 @@ pub async fn push_session(archive: &Archive, dir: &Path, rig: &str) -> Result<Se
     if let Some(table) = open(&catalog, archive.options()).await?
         && holds(&table, &catalog, id).await?
     {
+        if let Some(theirs) = archived_origin(archive, id).await?
+            && theirs != row.wall_origin_ns
+        {
+            return Err(ArchiveError::Session {
+                path: dir.into(),
+                detail: format!(
+                    "the archive holds another session with the id `{id}` (its host time zero at {theirs} ns since the epoch, this one's at {} ns); give this one another id",
+                    row.wall_origin_ns
+                ),
+            });
+        }
         let streams = summary
             .streams
             .iter()
@@ -85,6 +96,13 @@ pub async fn push_session(archive: &Archive, dir: &Path, rig: &str) -> Result<Se
     }
     push_row(archive, &row).await?;
     Ok(SessionPush { session_id: id.into(), path: dir.display().to_string(), already_archived: false, streams, row })
+}
+
+/// The wall-clock origin of the archived session `id`, if the catalog lists it.
+async fn archived_origin(archive: &Archive, id: &str) -> Result<Option<i64>> {
+    let sql = format!("SELECT wall_origin_ns FROM {SESSIONS_TABLE} WHERE session_id = '{}'", id.replace('\'', "''"));
+    let rows = crate::query::json_rows(&crate::query::query(archive, &sql).await?)?;
+    Ok(rows.first().and_then(|r| r.get("wall_origin_ns")).and_then(|v| v.as_i64()))
 }
 
 /// Appends `row` to the sessions table, once per session (the same application

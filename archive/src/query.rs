@@ -29,15 +29,17 @@ pub async fn list_tables(archive: &Archive) -> Result<Vec<(String, Url)>> {
         // Nothing pushed yet.
         Err(deltalake::ObjectStoreError::NotFound { .. }) => Vec::new(),
         Err(e) => {
-            return Err(ArchiveError::Location { url: root.to_string(), detail: format!("listing `{STREAMS_DIR}/`: {e}") });
+            return Err(ArchiveError::Location {
+                url: root.to_string(),
+                detail: format!("listing `{STREAMS_DIR}/`: {e}"),
+            });
         }
     };
     let mut tables = Vec::new();
     if open(&archive.sessions_table()?, archive.options()).await?.is_some() {
         tables.push((SESSIONS_TABLE.to_string(), archive.sessions_table()?));
     }
-    let mut names: Vec<String> =
-        listed.iter().filter_map(|p| p.filename().map(str::to_string)).collect();
+    let mut names: Vec<String> = listed.iter().filter_map(|p| p.filename().map(str::to_string)).collect();
     names.sort();
     for name in names {
         tables.push((name.clone(), archive.stream_table(&name)?));
@@ -53,10 +55,10 @@ pub async fn context(archive: &Archive) -> Result<SessionContext> {
             continue;
         };
         table.update_datafusion_session(&ctx.state()).map_err(ArchiveError::delta(&url))?;
-        let provider = table
-            .table_provider()
-            .await
-            .map_err(|e| ArchiveError::Query { sql: String::new(), detail: format!("reading `{name}` ({url}): {e}") })?;
+        let provider = table.table_provider().await.map_err(|e| ArchiveError::Query {
+            sql: String::new(),
+            detail: format!("reading `{name}` ({url}): {e}"),
+        })?;
         ctx.register_table(name.as_str(), provider)
             .map_err(|e| ArchiveError::Query { sql: String::new(), detail: format!("registering `{name}`: {e}") })?;
     }
@@ -71,7 +73,10 @@ pub async fn query(archive: &Archive, sql: &str) -> Result<Vec<RecordBatch>> {
 
 /// Runs `sql` on a context built by [`context`].
 pub async fn run(ctx: &SessionContext, sql: &str) -> Result<Vec<RecordBatch>> {
-    let err = |e: deltalake::datafusion::error::DataFusionError| ArchiveError::Query { sql: sql.into(), detail: e.to_string() };
+    let err = |e: deltalake::datafusion::error::DataFusionError| ArchiveError::Query {
+        sql: sql.into(),
+        detail: e.to_string(),
+    };
     let frame = ctx.sql(sql).await.map_err(err)?;
     frame.execute_stream().await.map_err(err)?.try_collect().await.map_err(err)
 }

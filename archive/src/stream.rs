@@ -67,9 +67,8 @@ pub async fn push_stream(
             for batch in read_segment(&segment.path)? {
                 let batch = batch?;
                 written += batch.num_rows() as u64;
-                let batch = to_table_batch(&batch, &target, session).map_err(|detail| {
-                    schema_error(session, name, format!("{}: {detail}", segment.path.display()))
-                })?;
+                let batch = to_table_batch(&batch, &target, session)
+                    .map_err(|detail| schema_error(session, name, format!("{}: {detail}", segment.path.display())))?;
                 writer.write(batch).await.map_err(ArchiveError::delta(&url))?;
             }
         }
@@ -95,7 +94,10 @@ pub async fn push_stream(
 
 /// A table holds one schema version of its stream: a session written with another is
 /// refused by name rather than cast into columns that mean something else.
-fn same_schema_version(table: &deltalake::DeltaTable, segment: &HashMap<String, String>) -> std::result::Result<(), String> {
+fn same_schema_version(
+    table: &deltalake::DeltaTable,
+    segment: &HashMap<String, String>,
+) -> std::result::Result<(), String> {
     let key = "stretchcap.schema_version";
     let held = table.snapshot().ok().and_then(|s| s.metadata().configuration().get(key).cloned());
     match (held, segment.get(key)) {
@@ -132,9 +134,7 @@ fn reader(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>> {
         .map_err(|e| ArchiveError::Segment { path: path.into(), detail: e.to_string() })
 }
 
-fn read_segment(
-    path: &Path,
-) -> Result<impl Iterator<Item = Result<deltalake::arrow::array::RecordBatch>> + use<'_>> {
+fn read_segment(path: &Path) -> Result<impl Iterator<Item = Result<deltalake::arrow::array::RecordBatch>> + use<'_>> {
     let rows = reader(path)?
         .with_batch_size(BATCH_ROWS)
         .build()

@@ -54,8 +54,10 @@ pub async fn open(url: &Url, options: &HashMap<String, String>) -> Result<Option
 /// Whether `session` has landed in `table`.
 pub async fn holds(table: &DeltaTable, url: &Url, session: &str) -> Result<bool> {
     let state = table.snapshot().map_err(ArchiveError::delta(url))?;
-    let version =
-        state.transaction_version(table.log_store().as_ref(), app_id(session)).await.map_err(ArchiveError::delta(url))?;
+    let version = state
+        .transaction_version(table.log_store().as_ref(), app_id(session))
+        .await
+        .map_err(ArchiveError::delta(url))?;
     Ok(version.is_some())
 }
 

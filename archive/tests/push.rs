@@ -18,7 +18,14 @@ fn frame(i: u64) -> MocapFrame {
         transmit_time_s: i as f64 / 100.0 + 0.003,
         host_time_ns: HostTimeNs(1_000 + i * 10_000_000),
         markers: (0..3)
-            .map(|m| MocapMarker { track_id: m, x_mm: i as f32, y_mm: m as f32, z_mm: 0.5, residual_mm: 0.1, labeled: true })
+            .map(|m| MocapMarker {
+                track_id: m,
+                x_mm: i as f32,
+                y_mm: m as f32,
+                z_mm: 0.5,
+                residual_mm: 0.1,
+                labeled: true,
+            })
             .collect(),
     }
 }
@@ -92,8 +99,9 @@ async fn a_session_lands_once_with_its_rows_units_and_catalog_row() {
 async fn pushes_at_once_all_land_and_the_same_session_twice_at_once_lands_once() {
     let tmp = tempfile::tempdir().unwrap();
     let archive = Archive::parse(tmp.path().join("archive").to_str().unwrap()).unwrap();
-    let dirs: Vec<_> =
-        (0..4).map(|i| session(tmp.path(), &format!("take-{i}"), 10 + i, 1_700_000_000_000_000_000 + i as i64)).collect();
+    let dirs: Vec<_> = (0..4)
+        .map(|i| session(tmp.path(), &format!("take-{i}"), 10 + i, 1_700_000_000_000_000_000 + i as i64))
+        .collect();
     // Each push opens its own view of the log, as another process would.
     let mut tasks = Vec::new();
     for d in dirs.iter().chain([&dirs[0], &dirs[0]]) {
@@ -103,7 +111,9 @@ async fn pushes_at_once_all_land_and_the_same_session_twice_at_once_lands_once()
     for t in tasks {
         t.await.unwrap().unwrap();
     }
-    let rows = sql(&archive, "SELECT session_id, count(*) AS n FROM mocap_frames GROUP BY session_id ORDER BY session_id").await;
+    let rows =
+        sql(&archive, "SELECT session_id, count(*) AS n FROM mocap_frames GROUP BY session_id ORDER BY session_id")
+            .await;
     let got: Vec<(String, i64)> =
         rows.iter().map(|r| (r["session_id"].as_str().unwrap().to_string(), r["n"].as_i64().unwrap())).collect();
     assert_eq!(got, vec![("take-0".into(), 10), ("take-1".into(), 11), ("take-2".into(), 12), ("take-3".into(), 13)]);
@@ -127,4 +137,16 @@ async fn an_open_session_is_refused_by_name_and_left_as_it_is() {
     assert!(msg.contains("open-take") && msg.contains("is open"), "{msg}");
     assert_eq!(std::fs::read(dir.join("manifest.json")).unwrap(), before, "the session is only read");
     drop(w);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_session_under_an_archived_id_is_refused_not_dropped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let archive = Archive::parse(tmp.path().join("archive").to_str().unwrap()).unwrap();
+    let first = session(&tmp.path().join("rig-a"), "train", 10, 1_700_000_000_000_000_000);
+    let other = session(&tmp.path().join("rig-b"), "train", 12, 1_700_000_999_000_000_000);
+    push_session(&archive, &first, "a").await.unwrap();
+    let e = push_session(&archive, &other, "b").await.unwrap_err().to_string();
+    assert!(e.contains("another session with the id `train`"), "{e}");
+    assert_eq!(count(&sql(&archive, "SELECT count(*) AS n FROM mocap_frames").await), 10);
 }
