@@ -33,6 +33,10 @@ pip_install() {
 python3 -c "import duckdb" >/dev/null 2>&1 || pip_install duckdb
 # pyxdf: the export test reads XDF files as labs do.
 python3 -c "import pyxdf" >/dev/null 2>&1 || pip_install pyxdf
+# deltalake (delta-rs's Python binding): the archive test reads a pushed archive with it.
+python3 -c "import deltalake" >/dev/null 2>&1 || pip_install deltalake
+# moto's server mode: the S3-compatible server the archive's s3:// test starts itself.
+python3 -c "import moto.server, flask_cors" >/dev/null 2>&1 || pip_install "moto[server]"
 # schemathesis: the control API is tested against its OpenAPI document with it.
 command -v schemathesis >/dev/null 2>&1 || pip_install schemathesis
 pip_install "$REPO/python"

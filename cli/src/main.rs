@@ -43,7 +43,7 @@ enum Command {
     #[command(subcommand)]
     Template(commands::template::TemplateCommand),
     /// Train a regressor (MLP, linear, SVR) from cell capacitances to marker positions.
-    Train(stretchcap_workflows::train::TrainSpec),
+    Train(commands::train::Args),
     /// A trained model's marker error on a labeled session.
     Eval(stretchcap_workflows::eval::EvalSpec),
     /// The paper's tables regenerated on simulated sessions.
@@ -71,6 +71,11 @@ enum Command {
     /// Export a session for other tools (XDF, Lab Streaming Layer's format).
     #[command(subcommand)]
     Export(commands::export::ExportCommand),
+    /// A lab archive of Delta Lake tables: `archive push` publishes sessions into it.
+    #[command(subcommand)]
+    Archive(commands::archive::ArchiveCommand),
+    /// SQL over a lab archive (DataFusion), read in place: `sessions` and a table per stream.
+    Query(stretchcap_workflows::archive::QuerySpec),
     /// Mocap systems: `mocap discover` lists the NatNet servers on the network.
     #[command(subcommand)]
     Mocap(commands::mocap::MocapCommand),
@@ -85,7 +90,10 @@ fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("STRETCHCAP_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+                .unwrap_or_else(|_| {
+                    // delta-rs warns once per binary column that it keeps no statistics of it.
+                    tracing_subscriber::EnvFilter::new("warn,deltalake_core::writer::stats=error")
+                }),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -111,6 +119,8 @@ fn main() -> std::process::ExitCode {
         Command::Live(args) => commands::record::run_live(args),
         Command::Import(cmd) => commands::import::run(cmd),
         Command::Export(cmd) => commands::export::run(cmd),
+        Command::Archive(cmd) => commands::archive::run(cmd),
+        Command::Query(spec) => commands::archive::run_query(spec),
         Command::Bench(cmd) => bench::run(cmd),
     };
     match result {
@@ -131,7 +141,9 @@ mod tests {
     /// `WorldSpec::shipped`); they must be the command line's.
     #[test]
     fn typed_defaults_match_the_command_lines() {
-        let Command::Train(parsed) = Cli::try_parse_from(["stretchcap", "train", "S"]).unwrap().command else {
+        let Command::Train(commands::train::Args { spec: parsed, .. }) =
+            Cli::try_parse_from(["stretchcap", "train", "S"]).unwrap().command
+        else {
             panic!("not train")
         };
         let built = stretchcap_workflows::train::TrainSpec::new(vec!["S".into()]);

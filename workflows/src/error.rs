@@ -107,6 +107,8 @@ step_errors!(
     std::io::Error,
     serde_json::Error,
     stretchcap_sessions::SessionError,
+    stretchcap_archive::ArchiveError,
+    stretchcap_schemas::SchemaError,
     stretchcap_settings::ConfigError,
     stretchcap_sensor::LayoutError,
     stretchcap_sensor::MeshError,

@@ -8,10 +8,12 @@
 //! * [`label`] (with [`label_report`]), [`train`], [`eval`]: the labeler, trainer and
 //!   evaluation over sessions;
 //! * [`demo`] (with [`demo_take`], [`demo_report`]), [`study`] (over [`pipeline`]);
+//! * [`archive`]: sessions pushed to a lab archive (Delta Lake) and SQL over it;
 //! * [`mesh`]: deforming any mesh by handles; [`observe`]: how a step reports progress.
 
 mod error;
 
+pub mod archive;
 pub mod demo;
 pub mod demo_figures;
 pub mod demo_report;

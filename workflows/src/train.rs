@@ -20,8 +20,9 @@ use stretchcap_stages::training_data::TrainingSet;
 #[derive(Debug, Clone)]
 #[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct TrainSpec {
-    /// Labeled sessions to train on (all of the same sensor).
-    #[cfg_attr(feature = "clap", arg(required = true))]
+    /// Labeled sessions to train on (all of the same sensor); with `--archive`, the
+    /// sessions its `--where` selects instead.
+    #[cfg_attr(feature = "clap", arg(required_unless_present = "archive"))]
     pub sessions: Vec<PathBuf>,
     /// Which regressor.
     #[cfg_attr(feature = "clap", arg(long, default_value = "mlp"))]

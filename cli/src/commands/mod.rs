@@ -1,6 +1,7 @@
 //! One module per command outside the groups: each turns its parsed arguments into a
 //! workflow call and prints what came back.
 
+pub mod archive;
 pub mod config;
 pub mod ctl;
 pub mod demo;
