@@ -125,13 +125,42 @@ async fn get_openapi() -> impl IntoResponse {
     ([(header::CONTENT_TYPE, "application/json")], openapi_json())
 }
 
-/// Every session in the output folder, oldest first.
-#[utoipa::path(get, path = "/sessions", responses(
-    (status = 200, description = "Sessions.", body = Vec<SessionInfo>),
+/// The sessions in the output folder, oldest first, a page at a time.
+#[utoipa::path(get, path = "/sessions", params(Page), responses(
+    (status = 200, description = "Sessions; `X-Next-After` names the last one when more follow (ask again with `after=` it).",
+        body = Vec<SessionInfo>, headers(("X-Next-After" = String, description = "The id to pass as `after` for the next page."))),
+    (status = 400, description = "A `limit` or `after` that is not one.", body = ErrorBody),
     (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
 ))]
-async fn list(State(s): State<ApiState>) -> Result<Json<Vec<SessionInfo>>, ApiError> {
-    Ok(Json(s.service.list_sessions()?))
+async fn list(
+    State(s): State<ApiState>,
+    page: Result<axum::extract::Query<Page>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    let axum::extract::Query(page) = page.map_err(|e| ApiError(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let limit = page.limit.unwrap_or(DEFAULT_PAGE);
+    if limit == 0 || limit > crate::service::MAX_PAGE {
+        let msg = format!("limit={limit}: must be 1 to {}", crate::service::MAX_PAGE);
+        return Err(ApiError(StatusCode::BAD_REQUEST, msg));
+    }
+    let (sessions, next) = s.service.list_page(page.after.as_deref(), limit)?;
+    let mut response = Json(sessions).into_response();
+    if let Some(next) = next.and_then(|n| header::HeaderValue::from_str(&n).ok()) {
+        response.headers_mut().insert("x-next-after", next);
+    }
+    Ok(response)
+}
+
+/// Sessions a `GET /sessions` page lists when no `limit` is given.
+const DEFAULT_PAGE: usize = 1000;
+
+/// The query of `GET /sessions`.
+#[derive(serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+struct Page {
+    /// At most this many sessions (1 to 10000; default 1000).
+    limit: Option<usize>,
+    /// Only the sessions listed after this one (the previous page's `X-Next-After`).
+    after: Option<String>,
 }
 
 /// Start recording a session (the body may be empty).

@@ -340,3 +340,96 @@ async fn a_start_that_fails_leaves_no_session_behind() {
     let (_, body) = call(&app, "GET", "/sessions", &[], Vec::new()).await;
     assert_eq!(json(&body), serde_json::json!([]), "a failed start left a session behind");
 }
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.path().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+/// `GET /sessions` pages through 1,201 sessions (`limit`, `after`, `X-Next-After`): every
+/// session once, in order; a finished session is read from its files once, so a segment
+/// removed after the first listing does not change what is listed until it changes through
+/// the API; bad queries are JSON 400s.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sessions_are_listed_a_page_at_a_time_from_the_catalog() {
+    let dir = tempfile::tempdir().unwrap();
+    let app = router(ApiState { service: service(dir.path()).await, token: None, mocap: false });
+    let (_, body) = call(&app, "POST", "/sessions", &[], Vec::new()).await;
+    let id = json(&body)["id"].as_str().unwrap().to_string();
+    let (status, _) = call(&app, "POST", &format!("/sessions/{id}/stop"), &[], Vec::new()).await;
+    assert_eq!(status, StatusCode::OK);
+    for i in 0..1200 {
+        copy_dir(&dir.path().join(&id), &dir.path().join(format!("copy-{i:04}")));
+    }
+    let page = |query: String| {
+        let app = app.clone();
+        async move {
+            let req = Request::builder().method("GET").uri(format!("/sessions{query}")).body(Body::empty()).unwrap();
+            let r = app.oneshot(req).await.unwrap();
+            let status = r.status();
+            let next = r.headers().get("x-next-after").map(|v| v.to_str().unwrap().to_string());
+            let body = axum::body::to_bytes(r.into_body(), usize::MAX).await.unwrap();
+            (status, json(&body), next)
+        }
+    };
+    let mut seen = Vec::new();
+    let mut sizes = Vec::new();
+    let mut after: Option<String> = None;
+    loop {
+        let q = match &after {
+            Some(a) => format!("?limit=500&after={a}"),
+            None => "?limit=500".into(),
+        };
+        let (status, list, next) = page(q).await;
+        assert_eq!(status, StatusCode::OK, "{list}");
+        let ids: Vec<String> = list.as_array().unwrap().iter().map(|s| s["id"].as_str().unwrap().to_string()).collect();
+        sizes.push(ids.len());
+        assert_eq!(next.as_ref(), if seen.len() + ids.len() < 1201 { ids.last() } else { None });
+        seen.extend(ids);
+        match next {
+            Some(n) => after = Some(n),
+            None => break,
+        }
+    }
+    assert_eq!(sizes, vec![500, 500, 201]);
+    let unique: std::collections::BTreeSet<&String> = seen.iter().collect();
+    assert_eq!(unique.len(), 1201, "every session once");
+    // Without a limit: the default page of 1000.
+    let (_, list, next) = page(String::new()).await;
+    assert_eq!(list.as_array().unwrap().len(), 1000);
+    assert!(next.is_some());
+
+    // Listed from the catalog: a change behind the API's back is not re-read...
+    let rows_of = |list: &serde_json::Value, id: &str| {
+        list.as_array().unwrap().iter().find(|s| s["id"] == id).unwrap()["rows"]["pipeline_events"].clone()
+    };
+    let (_, before, _) = page("?limit=10".into()).await;
+    let segments = dir.path().join(&id).join("streams/pipeline_events");
+    for f in std::fs::read_dir(&segments).unwrap() {
+        std::fs::remove_file(f.unwrap().path()).unwrap();
+    }
+    let (_, cached, _) = page("?limit=10".into()).await;
+    assert_eq!(rows_of(&cached, &id), rows_of(&before, &id));
+    // ...and a change through it is.
+    let ct = [("content-type", "application/json")];
+    let (status, _) =
+        call(&app, "PATCH", &format!("/sessions/{id}/annotations"), &ct, br#"{"notes": "re-read"}"#.to_vec()).await;
+    assert_eq!(status, StatusCode::OK);
+    let (_, fresh, _) = page("?limit=10".into()).await;
+    assert!(rows_of(&before, &id).as_u64().unwrap() > 0);
+    assert_eq!(rows_of(&fresh, &id).as_u64().unwrap_or(0), 0, "re-read after the change");
+
+    for bad in ["?limit=0", "?limit=abc", "?limit=20000", "?after=nope"] {
+        let (status, body, _) = page(bad.into()).await;
+        assert_eq!(status, StatusCode::BAD_REQUEST, "{bad}: {body}");
+        assert!(body["error"].is_string(), "{bad}: {body}");
+    }
+}

@@ -51,6 +51,11 @@ pub struct Health {
     pub sync_offset_ms: SyncOffsets,
     /// The output folder's disk.
     pub disk: Disk,
+    /// Pushes to the lab archive (`[archive]`; absent without it). A failing archive does
+    /// not make the service degraded: sessions stay on the local disk and are pushed when
+    /// it comes back.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub archive: Option<crate::publish::ArchiveHealth>,
 }
 
 /// Both sources.
@@ -152,6 +157,7 @@ pub fn health(s: &Snapshot, mocap: bool) -> Health {
             free_bytes: s.gauges.get("service.disk.free_bytes").copied(),
             reserve_bytes: s.gauges.get("service.disk.reserve_bytes").copied(),
         },
+        archive: s.archive.clone(),
     }
 }
 

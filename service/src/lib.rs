@@ -14,6 +14,7 @@ pub mod api;
 pub mod disk;
 pub mod emulators;
 pub mod health;
+pub mod publish;
 pub mod recover;
 pub mod report;
 pub mod service;
@@ -130,6 +131,9 @@ pub fn serve(config_file: &Path, listen: Option<SocketAddr>) -> Result<(), Servi
             })
             .await,
         );
+        // Sessions closed before this start (by a stop, or by the recovery above) that the
+        // archive may not hold yet.
+        service.publish_closed();
         let (stop_tx, stop_rx) = watch::channel(false);
         let mut tasks = Vec::new();
         if let Some(plan) = emulators {

@@ -34,6 +34,8 @@ pub struct Snapshot {
     pub write_failure: Option<String>,
     /// The control API's connections: open now, accepted in all, waits at the cap.
     pub http: (u64, u64, u64),
+    /// Pushes to the lab archive, when configured.
+    pub archive: Option<crate::publish::ArchiveHealth>,
 }
 
 /// Reads everything the endpoints report.
@@ -83,6 +85,7 @@ pub fn snapshot(service: &Service) -> Snapshot {
         write_errors,
         write_failure: service.write_failure(),
         http: (service.http_stats().open(), service.http_stats().accepted(), service.http_stats().saturated()),
+        archive: service.archive_health(),
     }
 }
 
@@ -200,6 +203,27 @@ pub fn prometheus(s: &Snapshot, mocap: bool) -> String {
         })
         .collect();
     family("stretchcap_stage_up", "gauge", "1 while the stage runs.", &stages);
+    if let Some(a) = &s.archive {
+        family(
+            "stretchcap_archive_pending",
+            "gauge",
+            "Closed sessions not yet in the lab archive.",
+            &one(a.pending.len() as f64),
+        );
+        family(
+            "stretchcap_archive_failing",
+            "gauge",
+            "Sessions whose last push to the archive failed (each is retried).",
+            &one(a.failing.len() as f64),
+        );
+        family("stretchcap_archive_pushed_total", "counter", "Sessions pushed to the archive.", &one(a.pushed as f64));
+        family(
+            "stretchcap_archive_push_failures_total",
+            "counter",
+            "Failed tries to push a session to the archive.",
+            &one(a.failures as f64),
+        );
+    }
     let counters: Vec<(String, f64)> =
         s.counters.iter().map(|(k, v)| (format!("{{meter=\"{}\"}}", label(k)), *v)).collect();
     family(
@@ -243,6 +267,7 @@ pub(crate) mod tests {
             write_errors: BTreeMap::new(),
             write_failure: None,
             http: (1, 2, 0),
+            archive: None,
         }
     }
 

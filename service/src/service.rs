@@ -146,7 +146,15 @@ pub struct Service {
     warm_clocks: WarmClocks,
     token: Option<Arc<str>>,
     http: stretchcap_http::HttpStats,
+    publisher: Option<crate::publish::Publisher>,
+    /// What `GET /sessions` lists of each finished session, read from its files once and
+    /// dropped when it changes (stop, annotations), so a listing reads the folder's
+    /// entries and the one session being recorded, not every segment of every session.
+    listed: Mutex<BTreeMap<String, SessionInfo>>,
 }
+
+/// The most sessions one `GET /sessions` page lists.
+pub const MAX_PAGE: usize = 10_000;
 
 impl Service {
     /// Starts the service's own stages (the source switch); sources are attached by the
@@ -156,6 +164,11 @@ impl Service {
         let switch = spawner
             .supervise::<SourceSwitch>("sources", SourceSwitchArgs { stage: spawner.stage_context("sources") })
             .await;
+        let publisher = setup.config.archive.as_ref().and_then(|a| {
+            crate::publish::Publisher::start(a, setup.clock.clone(), spawner.events().meters().clone())
+                .map_err(|e| tracing::error!("the archive pusher cannot start: {e}"))
+                .ok()
+        });
         Service {
             config: setup.config,
             layout: setup.layout,
@@ -172,7 +185,27 @@ impl Service {
             warm_clocks: WarmClocks::default(),
             token: setup.token,
             http: stretchcap_http::HttpStats::default(),
+            publisher,
+            listed: Mutex::new(BTreeMap::new()),
         }
+    }
+
+    /// Queues every closed session of the output folder for the archive (`[archive]`);
+    /// those already there cost a look at the archive's log.
+    pub fn publish_closed(&self) {
+        let Some(p) = &self.publisher else { return };
+        match self.list_sessions() {
+            Ok(list) => list
+                .into_iter()
+                .filter(|s| matches!(s.state, ListedState::Closed | ListedState::Recovered))
+                .for_each(|s| p.enqueue(s.dir)),
+            Err(e) => tracing::error!("listing sessions for the archive: {}", e.message),
+        }
+    }
+
+    /// The archive pushes, when `[archive]` is configured.
+    pub fn archive_health(&self) -> Option<crate::publish::ArchiveHealth> {
+        self.publisher.as_ref().map(|p| p.health())
     }
 
     /// The control API server's connection counts.
@@ -403,8 +436,12 @@ impl Service {
             }
             *self.live.lock().unwrap_or_else(|p| p.into_inner()) = None;
         }
+        self.forget_listed(&running.id);
         self.meters().add("service.sessions_stopped", 1);
         tracing::info!(session = %running.id, why, "closed");
+        if let Some(p) = &self.publisher {
+            p.enqueue(self.config.session.output_dir.join(&running.id));
+        }
         drop(current);
         self.session_info(&running.id)
     }
@@ -443,6 +480,21 @@ impl Service {
 
     /// Every session in the output folder, oldest first.
     pub fn list_sessions(&self) -> Result<Vec<SessionInfo>, Refusal> {
+        let mut all = Vec::new();
+        let mut after = None;
+        loop {
+            let (page, next) = self.list_page(after.as_deref(), MAX_PAGE)?;
+            all.extend(page);
+            match next {
+                Some(n) => after = Some(n),
+                None => return Ok(all),
+            }
+        }
+    }
+
+    /// At most `limit` sessions, oldest first, after session `after` (the previous page's
+    /// last); with the id to ask for the next page after, if there are more.
+    pub fn list_page(&self, after: Option<&str>, limit: usize) -> Result<(Vec<SessionInfo>, Option<String>), Refusal> {
         let out = &self.config.session.output_dir;
         let mut ids = Vec::new();
         if out.is_dir() {
@@ -457,7 +509,34 @@ impl Service {
             }
         }
         ids.sort();
-        ids.iter().map(|(_, id)| self.session_info(id)).collect()
+        let start = match after {
+            Some(a) => match ids.iter().position(|(_, id)| id == a) {
+                Some(i) => i + 1,
+                None => return Err(Refusal::new(400, format!("after={a:?}: no such session"))),
+            },
+            None => 0,
+        };
+        let page: Vec<&String> = ids.iter().skip(start).take(limit.max(1)).map(|(_, id)| id).collect();
+        let next = (start + page.len() < ids.len()).then(|| page.last().map(|id| id.to_string())).flatten();
+        let infos = page.into_iter().map(|id| self.listed_info(id)).collect::<Result<Vec<_>, _>>()?;
+        Ok((infos, next))
+    }
+
+    /// Session `id` as listed: from the cache when finished, read afresh when recorded or
+    /// interrupted (then not kept).
+    fn listed_info(&self, id: &str) -> Result<SessionInfo, Refusal> {
+        if let Some(info) = self.listed.lock().unwrap_or_else(|p| p.into_inner()).get(id) {
+            return Ok(info.clone());
+        }
+        let info = self.session_info(id)?;
+        if matches!(info.state, ListedState::Closed | ListedState::Recovered) {
+            self.listed.lock().unwrap_or_else(|p| p.into_inner()).insert(id.to_string(), info.clone());
+        }
+        Ok(info)
+    }
+
+    fn forget_listed(&self, id: &str) {
+        self.listed.lock().unwrap_or_else(|p| p.into_inner()).remove(id);
     }
 
     /// Changes the annotations of session `id`: every field given replaces the old one.
@@ -466,6 +545,7 @@ impl Service {
         let mut a = read_annotations(&dir).map_err(Refusal::internal)?;
         a.merge(update);
         write_annotations(&dir, &a).map_err(Refusal::internal)?;
+        self.forget_listed(id);
         self.session_info(id)
     }
 

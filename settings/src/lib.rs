@@ -16,4 +16,4 @@ pub use model::{
     SessionSection, Sources, StageConfig,
 };
 pub use parse::{load, load_toml, parse_str, parse_toml};
-pub use serve::{EmulatorFaults, EmulatorsConfig, ServeConfig};
+pub use serve::{ArchiveConfig, EmulatorFaults, EmulatorsConfig, ServeConfig};

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::serve::{EmulatorsConfig, ServeConfig};
+use crate::serve::{ArchiveConfig, EmulatorsConfig, ServeConfig};
 
 /// The stages a session graph can contain; `[stages.NAME]` must name one of them.
 pub const KNOWN_STAGES: &[&str] =
@@ -35,6 +35,9 @@ pub struct SessionConfig {
     /// Emulated devices the capture service starts itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub emulators: Option<EmulatorsConfig>,
+    /// The lab archive `serve` pushes closed sessions to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub archive: Option<ArchiveConfig>,
 }
 
 /// `[flush]`: when buffered rows are made durable and when a write-ahead log becomes a
@@ -244,6 +247,7 @@ impl SessionConfig {
             label: LabelConfig::default(),
             serve: ServeConfig::default(),
             emulators: None,
+            archive: None,
         }
     }
 

@@ -155,6 +155,17 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
             ));
         }
     }
+    if let Some(a) = &config.archive {
+        if a.url.trim().is_empty() {
+            return Err(value("archive.url", "must not be empty".into()));
+        }
+        if !(a.retry_s > 0.0 && a.retry_s.is_finite()) {
+            return Err(value("archive.retry_s", "must be a positive number of seconds".into()));
+        }
+        if !(a.retry_max_s >= a.retry_s && a.retry_max_s.is_finite()) {
+            return Err(value("archive.retry_max_s", "must be a number of seconds at least retry_s".into()));
+        }
+    }
     if let Some(BoardSource::Serial { port, baud }) = &config.sources.board {
         if port.is_empty() {
             return Err(value("sources.board.port", "must not be empty".into()));

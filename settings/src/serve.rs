@@ -115,3 +115,30 @@ fn default_run_s() -> f64 {
 fn default_mocap_data_port() -> u16 {
     1509
 }
+
+/// `[archive]`: `serve` pushes each session it closes to a lab archive (`stretchcap archive
+/// push`), retrying with a growing pause while the archive cannot be reached. The local
+/// session is only read, never changed or deleted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArchiveConfig {
+    /// The archive: a folder, `file://...` or `s3://bucket/prefix`.
+    pub url: String,
+    /// The rig's name in the archive's `sessions` table (default: the host's name).
+    #[serde(default)]
+    pub rig: Option<String>,
+    /// The first pause after a failed push, s; it doubles up to `retry_max_s`.
+    #[serde(default = "default_retry_s")]
+    pub retry_s: f64,
+    /// The longest pause between two tries, s.
+    #[serde(default = "default_retry_max_s")]
+    pub retry_max_s: f64,
+}
+
+fn default_retry_s() -> f64 {
+    1.0
+}
+
+fn default_retry_max_s() -> f64 {
+    60.0
+}

@@ -214,7 +214,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
         CtlCommand::List { json } => {
-            let list = client.call("GET", "/sessions", None)?;
+            let list = list_all(&client)?;
             if json {
                 outln!(out, "{}", serde_json::to_string_pretty(&list)?);
             } else {
@@ -270,4 +270,37 @@ fn print_quietly(out: &str) -> anyhow::Result<()> {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
         _ => Ok(()),
     }
+}
+
+/// Sessions the client asks for per `GET /sessions` page.
+const PAGE: usize = 1000;
+
+/// Every session, page after page (`?limit=&after=`).
+fn list_all(client: &Client) -> anyhow::Result<Value> {
+    let mut all = Vec::new();
+    let mut after: Option<String> = None;
+    loop {
+        let path = match &after {
+            Some(a) => format!("/sessions?limit={PAGE}&after={}", query_escape(a)),
+            None => format!("/sessions?limit={PAGE}"),
+        };
+        let page = client.call("GET", &path, None)?;
+        let page = page.as_array().cloned().unwrap_or_default();
+        let full = page.len() == PAGE;
+        after = page.last().and_then(|s| s["id"].as_str()).map(str::to_string);
+        all.extend(page);
+        if !full || after.is_none() {
+            return Ok(Value::Array(all));
+        }
+    }
+}
+
+/// `s` percent-encoded for a query value (only unreserved characters stay).
+fn query_escape(s: &str) -> String {
+    s.bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
 }
