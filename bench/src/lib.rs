@@ -15,12 +15,14 @@ macro_rules! row {
 mod acq;
 mod label;
 mod live;
+mod sessions;
 mod sim;
 mod train;
 
 pub use acq::{AcquisitionFigures, run as acquisition};
 pub use label::{DeformFigures, DeformMethod, LabelFigures, deform, label};
 pub use live::{Args as LiveArgs, LiveFigures, LiveModel, TotalMs, run as live};
+pub use sessions::{SessionsFigures, run as sessions};
 pub use sim::{SimFigures, SimScenario, run as sim};
 pub use train::{Args as TrainArgs, TrainFigures, run as train};
 

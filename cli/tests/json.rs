@@ -94,6 +94,9 @@ fn every_bench_prints_one_json_document_with_its_figures() {
         assert!(models[0]["total_ms"][field].as_f64().unwrap() > 0.0, "{field}: {v}");
     }
     assert!(models[0]["predict_ms_median"].as_f64().is_some() && models[0]["deform_ms_median"].as_f64().is_some());
+    let v = bench(&["sessions", "--count", "30", "--page", "7", "--repeats", "3"]);
+    assert_eq!(v["sessions"], 30, "{v}");
+    assert!(v["listing_ms_p95"].as_f64().unwrap() > 0.0, "{v}");
     let v = bench(&["deform", "--iterations", "2"]);
     assert_eq!(v["methods"].as_array().unwrap().len(), 2, "{v}");
 }

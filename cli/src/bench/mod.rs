@@ -94,6 +94,19 @@ pub enum BenchCommand {
     Train(TrainArgs),
     /// The live path (model → mesh) per model size against the memory-bandwidth floor.
     Live(LiveArgs),
+    /// `GET /sessions` of the capture service over a folder of many sessions: the first
+    /// listing and the listings after it (`docs/archive.md`).
+    Sessions {
+        /// Sessions in the folder.
+        #[arg(long, default_value_t = 1000)]
+        count: usize,
+        /// Sessions per page.
+        #[arg(long, default_value_t = 1000)]
+        page: usize,
+        /// Listings after the first.
+        #[arg(long, default_value_t = 50)]
+        repeats: usize,
+    },
     /// One deformation of the bent elbow's mesh from its 21 marker vertices, per method:
     /// set-up, a solve, a new constraint set, and the error from the simulator's skin.
     Deform {
@@ -124,6 +137,9 @@ pub fn run(BenchArgs { command, json }: BenchArgs) -> anyhow::Result<()> {
         }
         BenchCommand::Train(a) => show("train", stretchcap_bench::train(a)?, json),
         BenchCommand::Live(a) => show("live", stretchcap_bench::live(a)?, json),
+        BenchCommand::Sessions { count, page, repeats } => {
+            show("sessions", stretchcap_bench::sessions(count, page, repeats)?, json)
+        }
         BenchCommand::Deform { scenario, iterations } => {
             show("deform", stretchcap_bench::deform(&scenario, iterations)?, json)
         }
