@@ -2,7 +2,7 @@
 //! the first listing (every finished session read from its files) and the listings after it
 //! (from the service's cache of finished sessions).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -87,7 +87,7 @@ pub fn run(count: usize, page: usize, repeats: usize) -> stretchcap_workflows::R
 }
 
 fn measure(
-    out: &PathBuf,
+    out: &Path,
     count: usize,
     page: usize,
     repeats: usize,

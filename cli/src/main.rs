@@ -88,13 +88,10 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("STRETCHCAP_LOG")
-                .unwrap_or_else(|_| {
-                    // delta-rs warns once per binary column that it keeps no statistics of it.
-                    tracing_subscriber::EnvFilter::new("warn,deltalake_core::writer::stats=error")
-                }),
-        )
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_env("STRETCHCAP_LOG").unwrap_or_else(|_| {
+            // delta-rs warns once per binary column that it keeps no statistics of it.
+            tracing_subscriber::EnvFilter::new("warn,deltalake_core::writer::stats=error")
+        }))
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
