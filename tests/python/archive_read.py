@@ -6,13 +6,17 @@ sessions table's rows.
 """
 
 import json
+import os
 import pathlib
 import sys
+import warnings
 
 from deltalake import DeltaTable
 
 
 def main(root: str) -> None:
+    # deltalake deprecates its pyarrow engine for to_pyarrow_table; the rows are the same.
+    warnings.simplefilter("ignore", DeprecationWarning)
     root_path = pathlib.Path(root)
     streams = {}
     for table_dir in sorted((root_path / "streams").iterdir()):
@@ -23,6 +27,11 @@ def main(root: str) -> None:
         streams[table_dir.name] = per_session
     sessions = DeltaTable(str(root_path / "sessions")).to_pyarrow_table().to_pylist()
     print(json.dumps({"streams": streams, "sessions": sessions}))
+    sys.stdout.flush()
+    # deltalake 1.7's native threads abort the interpreter's teardown now and then
+    # ("terminate called without an active exception", exit 134) after everything was read
+    # and printed; leave without that teardown.
+    os._exit(0)
 
 
 if __name__ == "__main__":
