@@ -129,7 +129,8 @@ async fn get_openapi() -> impl IntoResponse {
 #[utoipa::path(get, path = "/sessions", params(Page), responses(
     (status = 200, description = "Sessions; `X-Next-After` names the last one when more follow (ask again with `after=` it).",
         body = Vec<SessionInfo>, headers(("X-Next-After" = String, description = "The id to pass as `after` for the next page."))),
-    (status = 400, description = "A `limit` or `after` that is not one.", body = ErrorBody),
+    (status = 400, description = "A `limit` that is not a number from 1 to 10000.", body = ErrorBody),
+    (status = 404, description = "`after` names no session.", body = ErrorBody),
     (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
 ))]
 async fn list(
@@ -158,6 +159,7 @@ const DEFAULT_PAGE: usize = 1000;
 #[into_params(parameter_in = Query)]
 struct Page {
     /// At most this many sessions (1 to 10000; default 1000).
+    #[param(minimum = 1, maximum = 10000)]
     limit: Option<usize>,
     /// Only the sessions listed after this one (the previous page's `X-Next-After`).
     after: Option<String>,

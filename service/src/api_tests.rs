@@ -427,9 +427,14 @@ async fn sessions_are_listed_a_page_at_a_time_from_the_catalog() {
     assert!(rows_of(&before, &id).as_u64().unwrap() > 0);
     assert_eq!(rows_of(&fresh, &id).as_u64().unwrap_or(0), 0, "re-read after the change");
 
-    for bad in ["?limit=0", "?limit=abc", "?limit=20000", "?after=nope"] {
+    for (bad, code) in [
+        ("?limit=0", StatusCode::BAD_REQUEST),
+        ("?limit=abc", StatusCode::BAD_REQUEST),
+        ("?limit=20000", StatusCode::BAD_REQUEST),
+        ("?after=nope", StatusCode::NOT_FOUND),
+    ] {
         let (status, body, _) = page(bad.into()).await;
-        assert_eq!(status, StatusCode::BAD_REQUEST, "{bad}: {body}");
+        assert_eq!(status, code, "{bad}: {body}");
         assert!(body["error"].is_string(), "{bad}: {body}");
     }
 }

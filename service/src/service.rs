@@ -512,7 +512,7 @@ impl Service {
         let start = match after {
             Some(a) => match ids.iter().position(|(_, id)| id == a) {
                 Some(i) => i + 1,
-                None => return Err(Refusal::new(400, format!("after={a:?}: no such session"))),
+                None => return Err(Refusal::new(404, format!("after={a:?}: no such session to list after"))),
             },
             None => 0,
         };
