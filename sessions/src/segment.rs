@@ -33,6 +33,10 @@ pub fn write_segment(
     let file = File::create(&tmp).map_err(SessionError::io(&tmp, "creating the segment"))?;
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        // Plain encoding under zstd: the streams are raw bytes and measured floats, nearly
+        // every value unique, and building a dictionary that then overflowed was a third of
+        // what closing a session cost (`docs/benchmarks.md`, acquisition).
+        .set_dictionary_enabled(false)
         .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
         .set_key_value_metadata(Some(footer_metadata(schema)))
         .build();
