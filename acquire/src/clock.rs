@@ -58,6 +58,9 @@ pub struct ClockEstimator {
     current: Option<(i64, f64, f64)>,
     min_windows: usize,
     last_device_us: Option<f64>,
+    /// The fit of `minima`, computed when they change (`fit` is asked for on every sample
+    /// and every round; the hull over `keep` minima was the graph's costliest step).
+    fitted: Option<ClockFit>,
 }
 
 impl ClockEstimator {
@@ -71,6 +74,7 @@ impl ClockEstimator {
             current: None,
             min_windows: min_windows.max(2),
             last_device_us: None,
+            fitted: None,
         }
     }
 
@@ -103,6 +107,7 @@ impl ClockEstimator {
                 while self.minima.len() > self.keep {
                     self.minima.pop_front();
                 }
+                self.fitted = self.compute_fit();
                 self.current = Some((bin, device_us, host_ns as f64));
             }
             None => self.current = Some((bin, device_us, host_ns as f64)),
@@ -112,12 +117,17 @@ impl ClockEstimator {
     /// Forgets everything (after a device reset or a clock jump).
     pub fn reset(&mut self) {
         self.minima.clear();
+        self.fitted = None;
         self.current = None;
         self.last_device_us = None;
     }
 
     /// The current fit, once enough windows are complete.
     pub fn fit(&self) -> Option<ClockFit> {
+        self.fitted
+    }
+
+    fn compute_fit(&self) -> Option<ClockFit> {
         let n = self.minima.len();
         if n < self.min_windows {
             return None;
