@@ -49,6 +49,11 @@ impl Pacer {
         tokio::time::sleep_until(due).await;
     }
 
+    /// Whether the event at `host_ns` is due now (always, as fast as taken).
+    pub fn is_due(&self, host_ns: u64) -> bool {
+        self.due(host_ns).is_none_or(|due| due <= tokio::time::Instant::now())
+    }
+
     /// When the event at `host_ns` is due on tokio's clock (`None`: as fast as taken).
     fn due(&self, host_ns: u64) -> Option<tokio::time::Instant> {
         let Pace::RealTime(speed) = self.pace else { return None };

@@ -31,6 +31,11 @@ pub struct AcquisitionFigures {
     pub take_mocap_frames: u64,
     /// Wall time of the replay through the graph, s.
     pub wall_s: f64,
+    /// Of the wall time, until the replay's last message was taken in, s.
+    pub feed_s: f64,
+    /// Of the wall time, the shutdown after it: draining every stage and closing every
+    /// stream (the write-ahead logs compacted into Parquet segments), s.
+    pub drain_s: f64,
     /// Mocap frames recorded per second.
     pub mocap_frames_per_s: f64,
     /// Board rounds recorded per second.
@@ -76,11 +81,14 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
     let t0 = Instant::now();
     let stats = rt.block_on(async {
         let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), &recorded, spec).await;
-        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+        let stats =
+            replay_raw(serial, datagrams, graph.serial_batch_input(), graph.datagram_batch_input(), Pace::Max).await;
+        let fed = t0.elapsed().as_secs_f64();
         let status = graph.shutdown().await;
-        (stats, status)
+        (stats, status, fed)
     });
     let wall = t0.elapsed().as_secs_f64();
+    let feed_s = stats.2;
     recorded.close(stats.1).context("closing")?;
     let inspect = stretchcap_sessions::inspect(recorded.dir())?;
     let rows = |n: &str| inspect.streams.iter().find(|s| s.name == n).map_or(0, |s| s.rows);
@@ -98,6 +106,8 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
         take_rounds: summary.rounds,
         take_mocap_frames: summary.mocap_frames,
         wall_s: wall,
+        feed_s,
+        drain_s: wall - feed_s,
         mocap_frames_per_s: frames / wall,
         board_rounds_per_s: rounds / wall,
         readings_per_s: readings / wall,
@@ -110,16 +120,21 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
 
 impl Table for AcquisitionFigures {
     fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
-        row!(out, "| take | wall s | mocap frames/s | × 100 Hz | board rounds/s | × 8 Hz | readings/s | lost |");
+        row!(
+            out,
+            "| take | wall s (feed + drain) | mocap frames/s | × 100 Hz | board rounds/s | × 8 Hz | readings/s | lost |"
+        );
         row!(out, "|---|---|---|---|---|---|---|---|");
         row!(
             out,
-            "| {} {:.0} s ({} rounds, {} frames) | {:.2} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
+            "| {} {:.0} s ({} rounds, {} frames) | {:.2} ({:.2} + {:.2}) | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
             self.scenario,
             self.seconds,
             self.take_rounds,
             self.take_mocap_frames,
             self.wall_s,
+            self.feed_s,
+            self.drain_s,
             self.mocap_frames_per_s,
             self.x_mocap_100_hz,
             self.board_rounds_per_s,

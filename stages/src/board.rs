@@ -143,16 +143,35 @@ impl Message<SerialBytes> for BoardStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: SerialBytes, _: &mut Context<Self, ()>) {
-        let row = RawSerialChunk { host_time_ns: msg.host_time_ns, seq: self.seq, bytes: msg.bytes.clone() };
-        self.seq += 1;
-        if let Some(raw) = &self.args.out.raw {
-            let _ = raw.send(Rows(vec![row])).await;
-        }
+        self.ingest(vec![msg]).await;
+    }
+}
+
+/// Many reads at once (a replay at full speed): one message to each output for the lot.
+impl Message<Rows<SerialBytes>> for BoardStage {
+    type Reply = ();
+
+    async fn handle(&mut self, msg: Rows<SerialBytes>, _: &mut Context<Self, ()>) {
+        self.ingest(msg.0).await;
+    }
+}
+
+impl BoardStage {
+    /// Decodes `reads` in order and sends what they make, one batch per output.
+    async fn ingest(&mut self, reads: Vec<SerialBytes>) {
+        let mut raw = Vec::with_capacity(reads.len());
         let mut outputs = Vec::new();
-        for d in self.decoder.push(&msg.bytes) {
-            if let Decoded::Frame(f) = d {
-                outputs.extend(self.rounds.push(&f, msg.host_time_ns.0));
+        for read in reads {
+            for d in self.decoder.push(&read.bytes) {
+                if let Decoded::Frame(f) = d {
+                    outputs.extend(self.rounds.push(&f, read.host_time_ns.0));
+                }
             }
+            raw.push(RawSerialChunk { host_time_ns: read.host_time_ns, seq: self.seq, bytes: read.bytes });
+            self.seq += 1;
+        }
+        if let Some(edge) = &self.args.out.raw {
+            let _ = edge.send(Rows(raw)).await;
         }
         let rejected = self.decoder.stats().rejected;
         if rejected > self.rejected_reported {

@@ -270,6 +270,11 @@ impl AcquisitionGraph {
         self.spawner.edge("source->board", "board", &self.board)
     }
 
+    /// Where batches of the board's reads go (a replay: one message for many reads).
+    pub fn serial_batch_input(&self) -> Edge<Rows<SerialBytes>> {
+        self.spawner.edge("source->board", "board", &self.board)
+    }
+
     /// Where the serial port's state changes go.
     pub fn port_events(&self) -> Edge<PortEvent> {
         self.spawner.edge("source->board.port", "board", &self.board)
@@ -277,6 +282,11 @@ impl AcquisitionGraph {
 
     /// Where the mocap's datagrams go, if the graph has a mocap.
     pub fn datagram_input(&self) -> Option<Edge<Datagram>> {
+        self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest", "mocap-ingest", m))
+    }
+
+    /// Where batches of the mocap's datagrams go, if the graph has a mocap.
+    pub fn datagram_batch_input(&self) -> Option<Edge<Rows<Datagram>>> {
         self.mocap.as_ref().map(|m| self.spawner.edge("source->mocap-ingest", "mocap-ingest", m))
     }
 

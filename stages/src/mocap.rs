@@ -98,44 +98,64 @@ impl Message<Datagram> for MocapStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: Datagram, _: &mut Context<Self, ()>) {
-        let row = RawDatagram { host_time_ns: msg.host_time_ns, seq: self.seq, source: msg.source, bytes: msg.bytes };
-        self.seq += 1;
-        let decoded = natnet::decode_packet(&row.bytes, self.args.version);
-        if let Some(raw) = &self.args.out.raw {
-            let _ = raw.send(Rows(vec![row.clone()])).await;
-        }
-        match decoded {
-            Ok(Packet::Frame(f)) => {
-                if self.recent.contains(&f.frame_number) {
-                    self.duplicates += 1;
-                    self.args.stage.emit(EventKind::Drop, 1, format!("duplicate mocap frame {}", f.frame_number));
-                    return;
-                }
-                self.recent.push_back(f.frame_number);
-                if self.recent.len() > 64 {
-                    self.recent.pop_front();
-                }
-                let frame = mocap_frame(&f, self.args.clock_frequency, row.host_time_ns);
-                self.args.stage.meters().add("mocap.frames", 1);
-                for edge in &self.args.out.frames {
-                    let _ = edge.send(Rows(vec![frame.clone()])).await;
-                }
-            }
-            Ok(Packet::ServerInfo(info)) => self.announce(info),
-            Ok(_) => {}
-            Err(e) => {
-                self.malformed += 1;
-                self.args.stage.emit(
-                    EventKind::Drop,
-                    1,
-                    format!("malformed NatNet packet {} ({} bytes): {e}", row.seq, row.bytes.len()),
-                );
-            }
-        }
+        self.ingest(vec![msg]).await;
+    }
+}
+
+/// Many datagrams at once (a replay at full speed): one message to each output for the lot.
+impl Message<Rows<Datagram>> for MocapStage {
+    type Reply = ();
+
+    async fn handle(&mut self, msg: Rows<Datagram>, _: &mut Context<Self, ()>) {
+        self.ingest(msg.0).await;
     }
 }
 
 impl MocapStage {
+    /// Decodes `datagrams` in order and sends what they make, one batch per output.
+    async fn ingest(&mut self, datagrams: Vec<Datagram>) {
+        let mut raw = Vec::with_capacity(datagrams.len());
+        let mut frames = Vec::with_capacity(datagrams.len());
+        for msg in datagrams {
+            let seq = self.seq;
+            self.seq += 1;
+            match natnet::decode_packet(&msg.bytes, self.args.version) {
+                Ok(Packet::Frame(f)) => {
+                    if self.recent.contains(&f.frame_number) {
+                        self.duplicates += 1;
+                        self.args.stage.emit(EventKind::Drop, 1, format!("duplicate mocap frame {}", f.frame_number));
+                    } else {
+                        self.recent.push_back(f.frame_number);
+                        if self.recent.len() > 64 {
+                            self.recent.pop_front();
+                        }
+                        frames.push(mocap_frame(&f, self.args.clock_frequency, msg.host_time_ns));
+                    }
+                }
+                Ok(Packet::ServerInfo(info)) => self.announce(info),
+                Ok(_) => {}
+                Err(e) => {
+                    self.malformed += 1;
+                    self.args.stage.emit(
+                        EventKind::Drop,
+                        1,
+                        format!("malformed NatNet packet {seq} ({} bytes): {e}", msg.bytes.len()),
+                    );
+                }
+            }
+            raw.push(RawDatagram { host_time_ns: msg.host_time_ns, seq, source: msg.source, bytes: msg.bytes });
+        }
+        if let Some(edge) = &self.args.out.raw {
+            let _ = edge.send(Rows(raw)).await;
+        }
+        if !frames.is_empty() {
+            self.args.stage.meters().add("mocap.frames", frames.len() as u64);
+            for edge in &self.args.out.frames {
+                let _ = edge.send(Rows(frames.clone())).await;
+            }
+        }
+    }
+
     fn announce(&mut self, info: ServerInfo) {
         self.args.version = info.version();
         self.args.clock_frequency = info.clock_frequency;

@@ -9,7 +9,7 @@ use stretchcap_sessions::{SessionError, StreamReader};
 
 use crate::board::SerialBytes;
 use crate::mocap::Datagram;
-use stretchcap_actors::Edge;
+use stretchcap_actors::{Edge, Rows};
 use stretchcap_actors::{Pace, Pacer};
 
 /// What a replay sent.
@@ -29,12 +29,20 @@ pub fn read_raw(session: &Path) -> Result<(Vec<RawSerialChunk>, Vec<RawDatagram>
     Ok((serial, natnet))
 }
 
-/// Sends the raw rows into the graph, merged by host time (serial first at a tie).
+/// At most this many reads or datagrams in one message. A replay at full speed sends every
+/// row that is due in batches (per-message costs were most of the graph's time: waking
+/// actors, queues, allocations); a paced replay sends what is due, mostly one at a time.
+/// Small enough that the synchronizer's queues stay short.
+pub const REPLAY_BATCH: usize = 256;
+
+/// Sends the raw rows into the graph, merged by host time (serial first at a tie): each
+/// turn, the next row once it is due and every row after it already due (at most
+/// [`REPLAY_BATCH`]), as one batch to the board and one to the mocap stage.
 pub async fn replay_raw(
     serial: Vec<RawSerialChunk>,
     natnet: Vec<RawDatagram>,
-    to_board: Edge<SerialBytes>,
-    to_mocap: Option<Edge<Datagram>>,
+    to_board: Edge<Rows<SerialBytes>>,
+    to_mocap: Option<Edge<Rows<Datagram>>>,
     pace: Pace,
 ) -> ReplayStats {
     let start = serial
@@ -48,26 +56,42 @@ pub async fn replay_raw(
     let mut stats = ReplayStats::default();
     let (mut s, mut n) = (serial.into_iter().peekable(), natnet.into_iter().peekable());
     loop {
-        let serial_next = match (s.peek(), n.peek()) {
-            (Some(a), Some(b)) => a.host_time_ns.0 <= b.host_time_ns.0,
-            (Some(_), None) => true,
-            (None, Some(_)) => false,
-            (None, None) => break,
+        let next = |s: &mut std::iter::Peekable<std::vec::IntoIter<RawSerialChunk>>,
+                    n: &mut std::iter::Peekable<std::vec::IntoIter<RawDatagram>>| {
+            match (s.peek(), n.peek()) {
+                (Some(a), Some(b)) => {
+                    Some((a.host_time_ns.0 <= b.host_time_ns.0, a.host_time_ns.0.min(b.host_time_ns.0)))
+                }
+                (Some(a), None) => Some((true, a.host_time_ns.0)),
+                (None, Some(b)) => Some((false, b.host_time_ns.0)),
+                (None, None) => None,
+            }
         };
-        if serial_next {
-            let Some(r) = s.next() else { break };
-            pacer.wait_for(r.host_time_ns.0).await;
-            if to_board.send(SerialBytes { host_time_ns: r.host_time_ns, bytes: r.bytes }).await.is_ok() {
-                stats.serial_chunks += 1;
+        let Some((_, first)) = next(&mut s, &mut n) else { break };
+        pacer.wait_for(first).await;
+        let (mut reads, mut datagrams) = (Vec::new(), Vec::new());
+        while reads.len() + datagrams.len() < REPLAY_BATCH {
+            let Some((serial_next, t)) = next(&mut s, &mut n) else { break };
+            if t > first && !pacer.is_due(t) {
+                break;
             }
-        } else {
-            let Some(r) = n.next() else { break };
-            pacer.wait_for(r.host_time_ns.0).await;
-            if let Some(to) = &to_mocap
-                && to.send(Datagram { host_time_ns: r.host_time_ns, source: r.source, bytes: r.bytes }).await.is_ok()
-            {
-                stats.datagrams += 1;
+            if serial_next {
+                let Some(r) = s.next() else { break };
+                reads.push(SerialBytes { host_time_ns: r.host_time_ns, bytes: r.bytes });
+            } else {
+                let Some(r) = n.next() else { break };
+                datagrams.push(Datagram { host_time_ns: r.host_time_ns, source: r.source, bytes: r.bytes });
             }
+        }
+        let (nr, nd) = (reads.len() as u64, datagrams.len() as u64);
+        if nr > 0 && to_board.send(Rows(reads)).await.is_ok() {
+            stats.serial_chunks += nr;
+        }
+        if nd > 0
+            && let Some(to) = &to_mocap
+            && to.send(Rows(datagrams)).await.is_ok()
+        {
+            stats.datagrams += nd;
         }
     }
     stats

@@ -188,7 +188,8 @@ async fn pty_and_udp_capture_matches_the_truth() {
     let replay_spec = GraphSpec { sync_wait_ns: u64::MAX, ..spec };
     let graph = AcquisitionGraph::spawn(Spawner::new(cfg, SystemClock::shared()), &again, replay_spec).await;
     let (serial, datagrams) = read_raw(&dir).unwrap();
-    let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+    let stats =
+        replay_raw(serial, datagrams, graph.serial_batch_input(), graph.datagram_batch_input(), Pace::Max).await;
     assert_eq!(stats.datagrams, frames.len() as u64);
     again.close(graph.shutdown().await).unwrap();
     let replayed = again.dir().to_path_buf();

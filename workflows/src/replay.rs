@@ -144,7 +144,7 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
             _ => None,
         };
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
-        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), pace).await;
+        let stats = replay_raw(serial, datagrams, graph.serial_batch_input(), graph.datagram_batch_input(), pace).await;
         let status = graph.shutdown().await;
         if let Some(v) = viewer {
             v.stop();

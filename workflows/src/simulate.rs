@@ -118,7 +118,8 @@ fn derive(session: &Arc<Session>, built: &BuiltWorld) -> crate::Result<(ReplaySt
     let rt = crate::runtime()?;
     Ok(rt.block_on(async {
         let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), session, spec).await;
-        let stats = replay_raw(serial, datagrams, graph.serial_input(), graph.datagram_input(), Pace::Max).await;
+        let stats =
+            replay_raw(serial, datagrams, graph.serial_batch_input(), graph.datagram_batch_input(), Pace::Max).await;
         (stats, graph.shutdown().await)
     }))
 }
