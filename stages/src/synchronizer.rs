@@ -143,9 +143,12 @@ impl Synchronizer {
     /// With no round waiting (the board unplugged, for hours perhaps), mocap frames would pile
     /// up for a round to take them in: those more than [`MOCAP_BACKLOG_NS`] behind the newest
     /// are fed to the mocap fit and the track buffer now. A round arriving that far behind
-    /// the mocap is not expected; the backlog is a gauge, `sync.mocap_backlog`.
+    /// the mocap is not expected live; the backlog is a gauge, `sync.mocap_backlog`. A replay
+    /// (`wait_ns` = `u64::MAX`: the take's end flushes every round) never bounds it: fed at
+    /// full speed in batches, the mocap runs far ahead of the slower board stage, and feeding
+    /// its frames early would make the rounds' markers depend on the race, not the data.
     fn bound_mocap_backlog(&mut self) {
-        if self.pending.is_empty() {
+        if self.pending.is_empty() && self.args.wait_ns != u64::MAX {
             self.advance_mocap(self.mocap_watermark.saturating_sub(MOCAP_BACKLOG_NS));
         }
         self.args.stage.meters().set("sync.mocap_backlog", self.mocap_frames.len() as f64);
