@@ -65,13 +65,18 @@ fn inputs() -> Vec<Input> {
 
 /// Runs `inputs` through a synchronizer; returns what it recorded.
 async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Vec<PipelineEvent>) {
-    let (synced, events, _) = run_watching(inputs, panic_at).await;
+    let (synced, events, _) = run_watching(inputs, panic_at, u64::MAX).await;
     (synced, events)
 }
 
 /// Runs `inputs` through a synchronizer; returns what it recorded and the largest mocap
 /// backlog its meters showed (read every 100 inputs).
-async fn run_watching(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Vec<PipelineEvent>, f64) {
+/// `wait_ns`: `u64::MAX` as a replay runs it, or a live graph's patience with a stalled mocap.
+async fn run_watching(
+    inputs: &[Input],
+    panic_at: Option<usize>,
+    wait_ns: u64,
+) -> (Vec<SyncedFrame>, Vec<PipelineEvent>, f64) {
     let tmp = tempfile::tempdir().unwrap();
     let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
     let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
@@ -92,7 +97,7 @@ async fn run_watching(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedF
             SynchronizerArgs {
                 warm: None,
                 stage: spawner.stage_context("synchronizer"),
-                wait_ns: u64::MAX,
+                wait_ns,
                 margin_ns: 100_000_000,
                 expect_mocap: true,
                 out: SyncOutputs {
@@ -162,7 +167,8 @@ async fn with_the_board_unplugged_the_mocap_backlog_stays_within_its_bound() {
         }
     }
     let per_s = frames.len() as f64 / (span as f64 * 1e-9);
-    let (synced, _, most) = run_watching(&only_mocap, None).await;
+    // Live (a finite wait): a replay holds every frame until its rounds come.
+    let (synced, _, most) = run_watching(&only_mocap, None, 2_000_000_000).await;
     assert!(synced.is_empty());
     let bound = per_s * (stretchcap_stages::synchronizer::MOCAP_BACKLOG_NS as f64 * 1e-9 + 1.0);
     eprintln!(
