@@ -25,6 +25,13 @@ impl Pacer {
         Pacer { pace, take_start_ns, wall_start: tokio::time::Instant::now() }
     }
 
+    /// A pacer whose take began at `origin`, the instant a clock's timeline reads zero: a
+    /// take described by that clock's wall time is then paced on the same origin, with no
+    /// gap between noting the time and starting.
+    pub fn started_at(pace: Pace, take_start_ns: u64, origin: std::time::Instant) -> Pacer {
+        Pacer { pace, take_start_ns, wall_start: tokio::time::Instant::from_std(origin) }
+    }
+
     /// Waits until the event at host time `host_ns` is due (tokio's timer: up to a
     /// millisecond late).
     pub async fn wait_for(&self, host_ns: u64) {

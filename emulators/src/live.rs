@@ -171,7 +171,7 @@ impl BoundMocap {
 /// world, and the wall-clock time (Unix ns) at which host time `start_ns` of the take is due.
 fn start_take(options: &LiveOptions, start_ns: u64, built: &BuiltWorld) -> Result<Pacer, LiveError> {
     let clock = SystemClock::new();
-    let pacer = Pacer::start(Pace::RealTime(options.speed), start_ns);
+    let pacer = Pacer::started_at(Pace::RealTime(options.speed), start_ns, clock.origin());
     if let Some(path) = &options.take {
         write_take(path, built, start_ns, clock.origin_wall().0, options.speed)?;
     }

@@ -26,19 +26,48 @@ pub struct SystemClock {
 }
 
 impl SystemClock {
-    /// A clock whose timeline starts now.
+    /// A clock whose timeline starts now. The wall time is read between two monotonic
+    /// readings, a few times, and the tightest pair kept (its midpoint is the origin): a
+    /// thread preempted between the two reads on a busy host would otherwise misplace the
+    /// timeline on the wall clock by a whole time slice (4 ms seen on a loaded 2-core host),
+    /// and every cross-process comparison of recordings with it.
     pub fn new() -> Self {
-        let origin_wall = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-            .unwrap_or(0);
-        Self { origin: Instant::now(), origin_wall: WallTimeNs(origin_wall) }
+        let mut best: Option<(std::time::Duration, Instant, i64)> = None;
+        for _ in 0..PAIRING_TRIES {
+            let before = Instant::now();
+            let wall = wall_now_ns();
+            let after = Instant::now();
+            let gap = after.duration_since(before);
+            if best.is_none_or(|(g, _, _)| gap < g) {
+                best = Some((gap, before + gap / 2, wall));
+            }
+            if gap < PAIRING_GOOD_ENOUGH {
+                break;
+            }
+        }
+        let (origin, wall) = best.map_or_else(|| (Instant::now(), wall_now_ns()), |(_, o, w)| (o, w));
+        Self { origin, origin_wall: WallTimeNs(wall) }
     }
 
     /// A shareable system clock.
     pub fn shared() -> SharedClock {
         Arc::new(Self::new())
     }
+
+    /// The instant the timeline reads zero, for timers that must run on the same origin.
+    pub fn origin(&self) -> Instant {
+        self.origin
+    }
+}
+
+/// Readings of (monotonic, wall, monotonic) taken at most to pair the two clocks.
+const PAIRING_TRIES: usize = 16;
+/// A bracket this tight ends the pairing early: far below any timestamp we compare.
+const PAIRING_GOOD_ENOUGH: std::time::Duration = std::time::Duration::from_micros(20);
+
+/// The wall-clock time now, Unix ns (0 before 1970, saturated after 2262).
+fn wall_now_ns() -> i64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX)).unwrap_or(0)
 }
 
 impl Default for SystemClock {
