@@ -113,6 +113,7 @@ fn the_biceps_elbow_bends_the_sheets_distal_end_and_nothing_else() {
     let (mut spec, layout, mesh) = common::load("biceps");
     spec.placement.slide_mm = 0.0;
     spec.tissue.motion_mm = 0.0;
+    spec.tissue.ovalization = 0.0;
     let s = stretchcap_sim::Scenario::new(spec, &layout, mesh, 5, 90.0).unwrap();
     let seated = s.seated();
     let (mut frames, mut distal_moved, mut proximal_off) = (0, f64::INFINITY, 0.0_f64);
@@ -221,6 +222,7 @@ fn moving_tissue_moves_the_sheet_by_its_own_motion() {
     let moving = stretchcap_sim::Scenario::new(spec.clone(), &layout, mesh.clone(), 4, 20.0).unwrap();
     let mut still = spec.clone();
     still.tissue.motion_mm = 0.0;
+    still.tissue.ovalization = 0.0;
     let still = stretchcap_sim::Scenario::new(still, &layout, mesh.clone(), 4, 20.0).unwrap();
     let mut largest: f64 = 0.0;
     for k in 0..40 {
@@ -237,6 +239,57 @@ fn moving_tissue_moves_the_sheet_by_its_own_motion() {
     }
     assert!(largest > 1.0, "the tissue moved the sheet {largest} mm at most");
     assert!(largest < 3.0 * spec.tissue.motion_mm * 1.5, "the tissue moved the sheet {largest} mm");
+}
+
+/// The cross-section's oval modes are what the cells cannot see: with the drive held (the
+/// same take), they move the wrist's sheet by millimetres while, on the straight wrist, the
+/// cells' capacitance ratios change by a small fraction of what the same tissue's patches
+/// change them by. Bent, skin moved out from the axis is stretched by the bend's curvature
+/// times the distance, so there the modes show, and that is reported beside.
+#[test]
+fn the_oval_modes_move_the_sheet_without_changing_its_cells() {
+    let (spec, layout, mesh) = common::load("wrist");
+    assert!(spec.tissue.ovalization > 0.0, "on in the wrist scenario");
+    let build = |motion_mm: f64, ovalization: f64| {
+        let mut s = spec.clone();
+        s.placement.slide_mm = 0.0;
+        s.tissue.motion_mm = motion_mm;
+        s.tissue.ovalization = ovalization;
+        stretchcap_sim::Scenario::new(s, &layout, mesh.clone(), 4, 60.0).unwrap()
+    };
+    let still = build(0.0, 0.0);
+    let (oval, patches) = (build(0.0, spec.tissue.ovalization), build(spec.tissue.motion_mm, 0.0));
+    // Sums of squares of each field's change of the cells' ratios: [straight, bent].
+    let (mut moved, mut oval_sq, mut patch_sq, mut n) = (0.0_f64, [0.0; 2], [0.0; 2], [0; 2]);
+    for k in 0..600 {
+        let t = k as f64 * 0.1;
+        let (a, b, c) = (oval.pose(t), still.pose(t), patches.pose(t));
+        assert_eq!(a.drive, b.drive, "the drive is the same take's");
+        let bent = usize::from(a.drive[0].abs() > 10.0 || a.drive[1].abs() > 10.0);
+        for (p, q) in a.vertices.iter().zip(&b.vertices) {
+            moved = moved.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
+        }
+        let r = |p: &stretchcap_sim::Pose| mesh.cell_capacitance_ratios(&p.vertices);
+        let (ra, rb, rc) = (r(&a), r(&b), r(&c));
+        for ((x, y), z) in ra.iter().zip(&rb).zip(&rc) {
+            oval_sq[bent] += (x / y - 1.0).powi(2);
+            patch_sq[bent] += (z / y - 1.0).powi(2);
+            n[bent] += 1;
+        }
+    }
+    let rms = |sq: [f64; 2], i: usize| 100.0 * (sq[i] / n[i].max(1) as f64).sqrt();
+    eprintln!(
+        "oval modes: moved {moved:.2} mm; cells straight {:.3} % rms (patches {:.3} %), bent {:.3} % (patches {:.3} %); {} of {} cell samples straight",
+        rms(oval_sq, 0),
+        rms(patch_sq, 0),
+        rms(oval_sq, 1),
+        rms(patch_sq, 1),
+        n[0],
+        n[0] + n[1]
+    );
+    assert!(n[0] > 1000, "too few straight instants");
+    assert!(moved > 1.0, "the oval modes moved the sheet {moved} mm at most");
+    assert!(rms(oval_sq, 0) < 0.1 * rms(patch_sq, 0), "straight: oval against patches");
 }
 
 /// Donning 0 is the placement as written; any other donning is drawn around it, the same

@@ -246,13 +246,17 @@ pub struct TissueSpec {
     pub patches: usize,
     /// A patch's size (σ of its footprint on the skin), mm.
     pub scale_mm: f64,
-    /// Mean time between a patch's turning points, s.
+    /// Mean time between a patch's turning points (and the cross-section's), s.
     pub mean_interval_s: f64,
+    /// The most the limb's cross-section flattens at constant perimeter, relative to its
+    /// radius (two oval modes, 45° apart, each on its own signal): the isometric part of
+    /// the tissue's motion, which changes no cell's area. 0 turns it off.
+    pub ovalization: f64,
 }
 
 impl Default for TissueSpec {
     fn default() -> Self {
-        TissueSpec { motion_mm: 3.0, patches: 6, scale_mm: 25.0, mean_interval_s: 1.5 }
+        TissueSpec { motion_mm: 3.0, patches: 6, scale_mm: 25.0, mean_interval_s: 1.5, ovalization: 0.0 }
     }
 }
 

@@ -7,6 +7,15 @@
 //! from the scenario's name, the same for every take and donning), each moving the skin under
 //! it along its own direction (out, around, along) by a signal of its own (drawn from the
 //! take's seed). A sheet that slides samples the field at its new place.
+//!
+//! Beside the patches, the limb's cross-section flattens and rounds (muscle compartments
+//! thickening on one side as they thin on the other, a balloon pressed by the holding hands)
+//! without its skin stretching: the ring's tangent turns by `b·sin 2u` beyond a circle's
+//! (`u` the angle from the oval's axis), so every arc keeps its length exactly and the skin
+//! on the axis moves out by `e·r` (`b = 3e/2`, to first order). Its positions are the
+//! tangent's integral, a series in Bessel functions (Jacobi–Anger):
+//! `r · Σ_n J_n(b) · (cos, sin)((2n+1)u) / (2n+1)`. It is the isometry the paper names as
+//! what an area sensor cannot see (Sec. 8).
 
 use std::f64::consts::{PI, TAU};
 
@@ -30,12 +39,22 @@ struct Patch {
     amount: SmoothSignal,
 }
 
+/// One oval mode of the cross-section: its axis and how flat over time.
+#[derive(Clone, Debug, PartialEq)]
+struct Oval {
+    /// The angle around the limb of the mode's long radius, rad (the subject's).
+    axis: f64,
+    /// The flattening, relative to the radius (±).
+    amount: SmoothSignal,
+}
+
 /// The tissue field of one take.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tissue {
     patches: Vec<Patch>,
     /// Patch size (σ of its Gaussian footprint), mm.
     scale: f64,
+    ovals: Vec<Oval>,
 }
 
 impl Tissue {
@@ -44,14 +63,16 @@ impl Tissue {
     /// lie within a patch size of the sheet's written place (the limb's middle), wherever a
     /// donning or a slide puts the sheet.
     pub fn new(spec: &TissueSpec, subject: &str, length: f64, duration_s: f64, rng: &mut ChaCha8Rng) -> Option<Tissue> {
-        if !(spec.motion_mm > 0.0 && spec.motion_mm.is_finite() && spec.patches > 0 && spec.scale_mm > 0.0) {
+        let patched = spec.motion_mm > 0.0 && spec.motion_mm.is_finite() && spec.patches > 0 && spec.scale_mm > 0.0;
+        let ovalized = spec.ovalization > 0.0 && spec.ovalization.is_finite();
+        if !(patched || ovalized) {
             return None;
         }
         let mut anatomy = ChaCha8Rng::seed_from_u64(subject_seed(subject));
         let half = 0.5 * length.abs() + spec.scale_mm;
         let (z0, z1) = (-half, half);
         let a = spec.motion_mm;
-        let patches = (0..spec.patches)
+        let patches: Vec<Patch> = (0..if patched { spec.patches } else { 0 })
             .map(|_| {
                 let theta = anatomy.random_range(0.0..TAU);
                 let z = if z1 > z0 { anatomy.random_range(z0..=z1) } else { z0 };
@@ -60,7 +81,17 @@ impl Tissue {
                 Patch { theta, z, direction, amount }
             })
             .collect();
-        Some(Tissue { patches, scale: spec.scale_mm })
+        // Drawn after the patches, and only when on, so that takes without it are unchanged.
+        let ovals = if ovalized {
+            let first = anatomy.random_range(0.0..PI);
+            let e = spec.ovalization;
+            [first, first + PI / 4.0]
+                .map(|axis| Oval { axis, amount: SmoothSignal::new(rng, duration_s, spec.mean_interval_s, -e, e, 0.0) })
+                .into()
+        } else {
+            Vec::new()
+        };
+        Some(Tissue { patches, scale: spec.scale_mm, ovals })
     }
 
     /// How far the skin at `seat` has moved at `t`: (out, around, along), mm.
@@ -79,7 +110,22 @@ impl Tissue {
                 *d += s * u;
             }
         }
+        if let Some((axis, e)) = self.oval_at(t) {
+            let [x, y] = inextensible_oval(theta - axis, 1.5 * e);
+            let around = (y.atan2(x) - (theta - axis) + PI).rem_euclid(TAU) - PI;
+            d[0] += radius * (x.hypot(y) - 1.0);
+            d[1] += radius * around;
+        }
         d
+    }
+
+    /// The two oval modes at `t` as one: its axis (rad) and flattening (relative, ≥ 0).
+    fn oval_at(&self, t: f64) -> Option<(f64, f64)> {
+        let [a, b] = self.ovals.as_slice() else { return None };
+        // a·cos 2(θ − α) + b·cos 2(θ − α − π/4) = e·cos 2(θ − α − β/2), β = atan2(b, a).
+        let (va, vb) = (a.amount.value(t), b.amount.value(t));
+        let e = va.hypot(vb);
+        (e > 0.0).then(|| (a.axis + 0.5 * vb.atan2(va), e))
     }
 
     /// The skin point at `seat` where the tissue has moved it at `t` (a seat on a table stays).
@@ -94,6 +140,23 @@ impl Tissue {
     }
 }
 
+/// Terms of the Bessel series on either side of `n = 0`: `J_n(b)` falls as `(b/2)^n / n!`,
+/// below 1e-12 at n = 6 for the flattest oval modelled (b ≤ 0.5).
+const OVAL_TERMS: i32 = 6;
+
+/// The point at angle `u` from the axis of a unit ring whose tangent turns by `b·sin 2u`
+/// beyond a circle's, unit speed in `u`: the ring flattened without stretching.
+fn inextensible_oval(u: f64, b: f64) -> [f64; 2] {
+    let (mut x, mut y) = (0.0, 0.0);
+    for n in -OVAL_TERMS..=OVAL_TERMS {
+        let k = f64::from(2 * n + 1);
+        let j = libm::jn(n, b) / k;
+        x += j * (k * u).cos();
+        y += j * (k * u).sin();
+    }
+    [x, y]
+}
+
 /// A seed from the subject's (scenario's) name (FNV-1a), the same on every run and machine.
 fn subject_seed(name: &str) -> u64 {
     name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)) ^ 0x7469_7373
@@ -102,6 +165,11 @@ fn subject_seed(name: &str) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::V3;
+
+    fn dist(a: V3, b: V3) -> f64 {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    }
 
     fn spec(motion_mm: f64) -> TissueSpec {
         TissueSpec { motion_mm, ..TissueSpec::default() }
@@ -152,6 +220,61 @@ mod tests {
         }
         assert_ne!(a.patches[0].amount, b.patches[0].amount);
         assert_eq!(a, make(1));
+    }
+
+    /// The oval modes keep every arc of the ring at its length while they move its skin by
+    /// the flattening times the radius: an isometry.
+    #[test]
+    fn the_cross_section_flattens_at_constant_perimeter() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let s = TissueSpec { motion_mm: 0.0, ovalization: 0.08, ..TissueSpec::default() };
+        let tissue = Tissue::new(&s, "forearm", 100.0, 30.0, &mut rng).unwrap();
+        assert!(tissue.patches.is_empty() && tissue.ovals.len() == 2);
+        let radius = 40.0;
+        let n = 720;
+        let ring = |t: f64| -> Vec<V3> {
+            (0..n)
+                .map(|k| tissue.moved(&Seat::Limb { theta: TAU * k as f64 / n as f64, z: 5.0, radius }, t).position())
+                .collect()
+        };
+        let perimeter = |ring: &[V3]| (0..n).map(|k| dist(ring[k], ring[(k + 1) % n])).sum::<f64>();
+        let rest = perimeter(&ring(0.0));
+        let mut moved_most: f64 = 0.0;
+        for k in 1..300 {
+            let t = k as f64 * 0.1;
+            let e = tissue.ovals.iter().map(|o| o.amount.value(t).powi(2)).sum::<f64>().sqrt();
+            let now = ring(t);
+            // Each arc keeps its length: the polygon's perimeter changes only as a chord's
+            // sag does with the curvature (1e-6 here), where a stretch of e would change it by e.
+            let change = (perimeter(&now) - rest).abs() / rest;
+            assert!(change < 1e-5, "perimeter changed by {change} at flattening {e}");
+            let moved = now.iter().zip(ring(0.0)).map(|(a, b)| dist(*a, b)).fold(0.0, f64::max);
+            moved_most = moved_most.max(moved);
+        }
+        // Two modes, each moving the skin out by at most e·r: together at most √2·e·r.
+        assert!(moved_most > 0.04 * radius && moved_most <= 1.5 * 0.08 * radius, "moved {moved_most} mm at most");
+        // The skin on the oval's axis moves out by e·r (to first order in e).
+        let t = 7.3;
+        let (axis, e) = tissue.oval_at(t).unwrap();
+        let on_axis = tissue.displacement(&Seat::Limb { theta: axis, z: 0.0, radius }, t);
+        assert!((on_axis[0] - e * radius).abs() < e * e * radius, "out {} against {}", on_axis[0], e * radius);
+        assert!(on_axis[1].abs() < 1e-9, "the axis does not move around");
+    }
+
+    /// Off, the take draws what it drew before the modes existed: old takes are unchanged.
+    #[test]
+    fn without_ovalization_the_patches_are_drawn_as_before() {
+        let make = |ovalization: f64| {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let t = Tissue::new(&TissueSpec { ovalization, ..spec(3.0) }, "wrist", 120.0, 20.0, &mut rng).unwrap();
+            (t, rng.random::<u64>())
+        };
+        let ((plain, after_plain), (oval, _)) = (make(0.0), make(0.05));
+        assert!(plain.ovals.is_empty());
+        assert_eq!(plain.patches, oval.patches);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let _ = (0..6).map(|_| SmoothSignal::new(&mut rng, 20.0, 1.5, -3.0, 3.0, 0.0)).count();
+        assert_eq!(after_plain, rng.random::<u64>());
     }
 
     /// Moving out changes the seat's radius, around its angle, along its axial position.
