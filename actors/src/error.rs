@@ -21,3 +21,15 @@ pub enum SpineError {
         detail: String,
     },
 }
+
+/// An error and its causes, joined by ": ": how logs, replies and the binary print one.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        out.push_str(": ");
+        out.push_str(&c.to_string());
+        cause = c.source();
+    }
+    out
+}

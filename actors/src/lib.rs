@@ -31,7 +31,7 @@ mod stage;
 mod supervisor;
 
 pub use edge::{Edge, EdgeStats};
-pub use error::SpineError;
+pub use error::{SpineError, error_chain};
 pub use events::EventSink;
 pub use messages::{CloseStream, Drain, Rows};
 pub use meters::{MeterKind, Meters};

@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde::Serialize;
-use stretchcap_actors::Meters;
+use stretchcap_actors::{Meters, error_chain};
 use stretchcap_archive::Archive;
 use stretchcap_schemas::SharedClock;
 use stretchcap_settings::ArchiveConfig;
@@ -134,8 +134,8 @@ impl Worker {
                 Ok(a) => runtime
                     .block_on(stretchcap_archive::push_session(a, &q.dir, &self.rig))
                     .map(|_| ())
-                    .map_err(|e| chain(&e)),
-                Err(e) => Err(chain(e)),
+                    .map_err(|e| error_chain(&e)),
+                Err(e) => Err(error_chain(e)),
             };
             match result {
                 Ok(()) => {
@@ -168,16 +168,4 @@ impl Worker {
         self.meters.set("archive.pending", pending.len() as f64);
         self.state.lock().unwrap_or_else(|p| p.into_inner()).pending = pending;
     }
-}
-
-/// An error and its causes, joined by ": ".
-fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut out = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        out.push_str(": ");
-        out.push_str(&c.to_string());
-        cause = c.source();
-    }
-    out
 }

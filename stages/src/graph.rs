@@ -21,7 +21,7 @@ use crate::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBy
 use crate::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
 use crate::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
 use crate::reconstructor::{ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage};
-use crate::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WarmClocks};
+use crate::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WAIT_FOR_THE_END, WarmClocks};
 use stretchcap_actors::{Edge, Rows, Spawner};
 
 /// What the graph needs to know about the sensor and the mocap.
@@ -40,7 +40,7 @@ pub struct GraphSpec {
     /// The mocap's host-tick frequency until the server announces one, Hz.
     pub clock_frequency: u64,
     /// How long the board may run past a round before it is emitted without a stalled
-    /// mocap, ns (`u64::MAX` in a replay, whose end flushes everything).
+    /// mocap, ns ([`WAIT_FOR_THE_END`] in a replay, whose end flushes everything).
     pub sync_wait_ns: u64,
     /// How far the mocap's arrivals must pass a round's arrival before it is emitted, ns.
     pub sync_margin_ns: u64,
@@ -100,7 +100,7 @@ impl GraphSpec {
             mocap: true,
             natnet,
             clock_frequency: natnet::DEFAULT_CLOCK_FREQUENCY_HZ,
-            sync_wait_ns: u64::MAX,
+            sync_wait_ns: WAIT_FOR_THE_END,
             sync_margin_ns: 100_000_000,
             record_raw: true,
             labeler: None,

@@ -80,6 +80,17 @@ pub struct SynchronizerArgs {
     pub out: SyncOutputs,
 }
 
+/// The `wait_ns` of a replay: no round is emitted for a stalled mocap, the take's end
+/// flushes every round.
+pub const WAIT_FOR_THE_END: u64 = u64::MAX;
+
+impl SynchronizerArgs {
+    /// Whether rounds wait for the take's end rather than for a stalled mocap (a replay).
+    pub fn waits_for_the_end(&self) -> bool {
+        self.wait_ns == WAIT_FOR_THE_END
+    }
+}
+
 /// The synchronizer.
 pub struct Synchronizer {
     args: SynchronizerArgs,
@@ -144,11 +155,11 @@ impl Synchronizer {
     /// up for a round to take them in: those more than [`MOCAP_BACKLOG_NS`] behind the newest
     /// are fed to the mocap fit and the track buffer now. A round arriving that far behind
     /// the mocap is not expected live; the backlog is a gauge, `sync.mocap_backlog`. A replay
-    /// (`wait_ns` = `u64::MAX`: the take's end flushes every round) never bounds it: fed at
+    /// ([`WAIT_FOR_THE_END`]: the take's end flushes every round) never bounds it: fed at
     /// full speed in batches, the mocap runs far ahead of the slower board stage, and feeding
     /// its frames early would make the rounds' markers depend on the race, not the data.
     fn bound_mocap_backlog(&mut self) {
-        if self.pending.is_empty() && self.args.wait_ns != u64::MAX {
+        if self.pending.is_empty() && !self.args.waits_for_the_end() {
             self.advance_mocap(self.mocap_watermark.saturating_sub(MOCAP_BACKLOG_NS));
         }
         self.args.stage.meters().set("sync.mocap_backlog", self.mocap_frames.len() as f64);

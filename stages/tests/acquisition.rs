@@ -185,7 +185,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
         stretchcap_actors::flush_policy(cfg.flush),
     )
     .unwrap();
-    let replay_spec = GraphSpec { sync_wait_ns: u64::MAX, ..spec };
+    let replay_spec = GraphSpec { sync_wait_ns: stretchcap_stages::synchronizer::WAIT_FOR_THE_END, ..spec };
     let graph = AcquisitionGraph::spawn(Spawner::new(cfg, SystemClock::shared()), &again, replay_spec).await;
     let (serial, datagrams) = read_raw(&dir).unwrap();
     let stats =

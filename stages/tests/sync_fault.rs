@@ -18,7 +18,7 @@ use stretchcap_sensor::Readout;
 use stretchcap_sessions::{Anchors, Session, StreamReader};
 use stretchcap_sim::{Scenario, World, WorldEvent, WorldParams};
 use stretchcap_stages::mocap::mocap_frame;
-use stretchcap_stages::synchronizer::{InjectPanic, SyncOutputs, Synchronizer, SynchronizerArgs};
+use stretchcap_stages::synchronizer::{InjectPanic, SyncOutputs, Synchronizer, SynchronizerArgs, WAIT_FOR_THE_END};
 
 enum Input {
     Readings(Vec<BoardReading>),
@@ -65,13 +65,13 @@ fn inputs() -> Vec<Input> {
 
 /// Runs `inputs` through a synchronizer; returns what it recorded.
 async fn run(inputs: &[Input], panic_at: Option<usize>) -> (Vec<SyncedFrame>, Vec<PipelineEvent>) {
-    let (synced, events, _) = run_watching(inputs, panic_at, u64::MAX).await;
+    let (synced, events, _) = run_watching(inputs, panic_at, WAIT_FOR_THE_END).await;
     (synced, events)
 }
 
 /// Runs `inputs` through a synchronizer; returns what it recorded and the largest mocap
 /// backlog its meters showed (read every 100 inputs).
-/// `wait_ns`: `u64::MAX` as a replay runs it, or a live graph's patience with a stalled mocap.
+/// `wait_ns`: [`WAIT_FOR_THE_END`] as a replay runs it, or a live graph's patience with a stalled mocap.
 async fn run_watching(
     inputs: &[Input],
     panic_at: Option<usize>,
