@@ -273,12 +273,13 @@ impl Scenario {
     /// The world at `t_s` seconds into the take.
     pub fn pose(&self, t_s: f64) -> Pose {
         let (along, around) = self.slide_mm(t_s);
+        let tissue = self.tissue.as_ref().map(|tissue| tissue.at(t_s));
         let skin: Vec<Seat> = self
             .seats
             .iter()
             .map(|s| {
                 let slid = s.slid(along, around);
-                self.tissue.as_ref().map_or(slid, |tissue| tissue.moved(&slid, t_s))
+                tissue.as_ref().map_or(slid, |tissue| tissue.moved(&slid))
             })
             .collect();
         let placed: Vec<Placed> = self.deformation.apply(&skin, &self.extent, t_s);
@@ -301,9 +302,10 @@ impl Scenario {
     /// sheet's sliding): (out, around, along), mm; zeros when the tissue is still.
     pub fn tissue_mm(&self, t_s: f64) -> Vec<[f64; 3]> {
         let (along, around) = self.slide_mm(t_s);
+        let tissue = self.tissue.as_ref().map(|tissue| tissue.at(t_s));
         self.seats
             .iter()
-            .map(|s| self.tissue.as_ref().map_or([0.0; 3], |tissue| tissue.displacement(&s.slid(along, around), t_s)))
+            .map(|s| tissue.as_ref().map_or([0.0; 3], |tissue| tissue.displacement(&s.slid(along, around))))
             .collect()
     }
 

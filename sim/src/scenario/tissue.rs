@@ -94,29 +94,21 @@ impl Tissue {
         Some(Tissue { patches, scale: spec.scale_mm, ovals })
     }
 
+    /// The field at `t`: every patch's and the oval's state, computed once for all seats.
+    pub fn at(&self, t: f64) -> TissueAt<'_> {
+        let amounts = self.patches.iter().map(|p| p.amount.value(t)).collect();
+        let oval = self.oval_at(t).map(|(axis, e)| (axis, OvalRing::new(1.5 * e)));
+        TissueAt { tissue: self, amounts, oval }
+    }
+
     /// How far the skin at `seat` has moved at `t`: (out, around, along), mm.
     pub fn displacement(&self, seat: &Seat, t: f64) -> [f64; 3] {
-        let Seat::Limb { theta, z, radius } = *seat else { return [0.0; 3] };
-        let mut d = [0.0; 3];
-        for p in &self.patches {
-            let around = radius * ((theta - p.theta + PI).rem_euclid(TAU) - PI);
-            let r2 = around * around + (z - p.z).powi(2);
-            let w = (-r2 / (2.0 * self.scale * self.scale)).exp();
-            if w < 1e-9 {
-                continue;
-            }
-            let s = w * p.amount.value(t);
-            for (d, u) in d.iter_mut().zip(p.direction) {
-                *d += s * u;
-            }
-        }
-        if let Some((axis, e)) = self.oval_at(t) {
-            let [x, y] = inextensible_oval(theta - axis, 1.5 * e);
-            let around = (y.atan2(x) - (theta - axis) + PI).rem_euclid(TAU) - PI;
-            d[0] += radius * (x.hypot(y) - 1.0);
-            d[1] += radius * around;
-        }
-        d
+        self.at(t).displacement(seat)
+    }
+
+    /// The skin point at `seat` where the tissue has moved it at `t` (a seat on a table stays).
+    pub fn moved(&self, seat: &Seat, t: f64) -> Seat {
+        self.at(t).moved(seat)
     }
 
     /// The two oval modes at `t` as one: its axis (rad) and flattening (relative, ≥ 0).
@@ -127,12 +119,48 @@ impl Tissue {
         let e = va.hypot(vb);
         (e > 0.0).then(|| (a.axis + 0.5 * vb.atan2(va), e))
     }
+}
 
-    /// The skin point at `seat` where the tissue has moved it at `t` (a seat on a table stays).
-    pub fn moved(&self, seat: &Seat, t: f64) -> Seat {
+/// The tissue field at one instant.
+#[derive(Clone, Debug)]
+pub struct TissueAt<'a> {
+    tissue: &'a Tissue,
+    amounts: Vec<f64>,
+    oval: Option<(f64, OvalRing)>,
+}
+
+impl TissueAt<'_> {
+    /// How far the skin at `seat` has moved: (out, around, along), mm.
+    pub fn displacement(&self, seat: &Seat) -> [f64; 3] {
+        let Seat::Limb { theta, z, radius } = *seat else { return [0.0; 3] };
+        let scale = self.tissue.scale;
+        let mut d = [0.0; 3];
+        for (p, amount) in self.tissue.patches.iter().zip(&self.amounts) {
+            let around = radius * ((theta - p.theta + PI).rem_euclid(TAU) - PI);
+            let r2 = around * around + (z - p.z).powi(2);
+            let w = (-r2 / (2.0 * scale * scale)).exp();
+            if w < 1e-9 {
+                continue;
+            }
+            let s = w * amount;
+            for (d, u) in d.iter_mut().zip(p.direction) {
+                *d += s * u;
+            }
+        }
+        if let Some((axis, ring)) = &self.oval {
+            let [x, y] = ring.point(theta - axis);
+            let around = (y.atan2(x) - (theta - axis) + PI).rem_euclid(TAU) - PI;
+            d[0] += radius * (x.hypot(y) - 1.0);
+            d[1] += radius * around;
+        }
+        d
+    }
+
+    /// The skin point at `seat` where the tissue has moved it (a seat on a table stays).
+    pub fn moved(&self, seat: &Seat) -> Seat {
         match *seat {
             Seat::Limb { theta, z, radius } => {
-                let [out, around, along] = self.displacement(seat, t);
+                let [out, around, along] = self.displacement(seat);
                 Seat::Limb { theta: theta + around / radius, z: z + along, radius: radius + out }
             }
             table => table,
@@ -144,17 +172,37 @@ impl Tissue {
 /// below 1e-12 at n = 6 for the flattest oval modelled (b ≤ 0.5).
 const OVAL_TERMS: i32 = 6;
 
-/// The point at angle `u` from the axis of a unit ring whose tangent turns by `b·sin 2u`
-/// beyond a circle's, unit speed in `u`: the ring flattened without stretching.
-fn inextensible_oval(u: f64, b: f64) -> [f64; 2] {
-    let (mut x, mut y) = (0.0, 0.0);
-    for n in -OVAL_TERMS..=OVAL_TERMS {
-        let k = f64::from(2 * n + 1);
-        let j = libm::jn(n, b) / k;
-        x += j * (k * u).cos();
-        y += j * (k * u).sin();
+/// A unit ring whose tangent turns by `b·sin 2u` beyond a circle's, unit speed in `u`: the
+/// ring flattened without stretching, its series' coefficients `J_n(b) / (2n+1)` computed
+/// once per instant.
+#[derive(Clone, Debug)]
+struct OvalRing {
+    coefficients: [f64; (2 * OVAL_TERMS + 1) as usize],
+}
+
+impl OvalRing {
+    fn new(b: f64) -> OvalRing {
+        let mut coefficients = [0.0; (2 * OVAL_TERMS + 1) as usize];
+        for (c, n) in coefficients.iter_mut().zip(-OVAL_TERMS..=OVAL_TERMS) {
+            *c = libm::jn(n, b) / f64::from(2 * n + 1);
+        }
+        OvalRing { coefficients }
     }
-    [x, y]
+
+    /// The point at angle `u` from the oval's axis.
+    fn point(&self, u: f64) -> [f64; 2] {
+        // (cos, sin)((2n+1)u) from n = −OVAL_TERMS upward, by rotations of 2u.
+        let k0 = f64::from(1 - 2 * OVAL_TERMS);
+        let (mut c, mut s) = ((k0 * u).cos(), (k0 * u).sin());
+        let (c2, s2) = ((2.0 * u).cos(), (2.0 * u).sin());
+        let (mut x, mut y) = (0.0, 0.0);
+        for j in &self.coefficients {
+            x += j * c;
+            y += j * s;
+            (c, s) = (c * c2 - s * s2, s * c2 + c * s2);
+        }
+        [x, y]
+    }
 }
 
 /// A seed from the subject's (scenario's) name (FNV-1a), the same on every run and machine.
