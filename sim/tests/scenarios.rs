@@ -338,7 +338,7 @@ fn the_shipped_scenarios_state_the_capture_worlds_departures() {
         let (spec, _, _) = common::load(name);
         if !matches!(name, "poke" | "strings") {
             keys.extend(["slide_mm", "donning_rotate_deg", "donning_shift_mm", "donning_prestretch"]);
-            keys.extend(["motion_mm", "patches", "scale_mm"]);
+            keys.extend(["motion_mm", "patches", "scale_mm", "ovalization"]);
             assert_eq!(spec.tissue, stretchcap_sim::scenario::spec::TissueSpec::default(), "{name}: [tissue]");
             let p = &spec.placement;
             assert_eq!((p.slide_mm, p.donning_prestretch), (3.0, 0.02), "{name}");

@@ -256,7 +256,7 @@ pub struct TissueSpec {
 
 impl Default for TissueSpec {
     fn default() -> Self {
-        TissueSpec { motion_mm: 3.0, patches: 6, scale_mm: 25.0, mean_interval_s: 1.5, ovalization: 0.0 }
+        TissueSpec { motion_mm: 3.0, patches: 6, scale_mm: 25.0, mean_interval_s: 1.5, ovalization: 0.05 }
     }
 }
 

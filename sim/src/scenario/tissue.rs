@@ -220,7 +220,7 @@ mod tests {
     }
 
     fn spec(motion_mm: f64) -> TissueSpec {
-        TissueSpec { motion_mm, ..TissueSpec::default() }
+        TissueSpec { motion_mm, ovalization: 0.0, ..TissueSpec::default() }
     }
 
     #[test]
