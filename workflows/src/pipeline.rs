@@ -62,14 +62,20 @@ pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn 
     let sim = SimulateSpec { world, out: dir.to_path_buf(), overwrite: true, no_c3d: true, json: false, quiet: true };
     simulate(&sim, &Quiet).with_context(|| format!("simulating {scenario} into {d}"))?;
     let spec = LabelSpec { session: dir.to_path_buf(), fill: take.fill, quiet: true, ..LabelSpec::default() };
-    if let Err(automatic) = label(&spec) {
+    // The automatic start fails outright, or starts from a wrong match that leaves a marker
+    // unlabeled all through the take, so that no frame is kept (an operator sees that at once).
+    let failed = match label(&spec) {
+        Err(automatic) => Some(crate::error::chain(&automatic)),
+        Ok(l) if l.summary.frames_kept == 0 => Some(format!("it kept none of {} frames", l.summary.frames)),
+        Ok(_) => None,
+    };
+    if let Some(why) = failed {
         // The paper's own start: an operator matches the three frame markers' tracks by
         // hand. Here the simulator's truth plays the operator.
         let pins = dir.join("frame-marker-pins.toml");
         std::fs::write(&pins, frame_marker_pins(dir)?).with_context(|| format!("writing {}", pins.display()))?;
         observer.note(&format!(
-            "{d}: no automatic start ({}); labeling from the three frame markers pinned by hand (from the truth: {})",
-            crate::error::chain(&automatic),
+            "{d}: no automatic start ({why}); labeling from the three frame markers pinned by hand (from the truth: {})",
             pins.display()
         ));
         let spec = LabelSpec { corrections: Some(pins), ..spec };
