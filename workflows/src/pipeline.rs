@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use stretchcap_emulators::world::WorldSpec;
 
-use crate::label::{LabelSpec, label};
+use crate::label::{LabelSpec, Labeled, label};
 use crate::simulate::{SimulateSpec, simulate};
 use crate::{Context, Observer, Quiet};
 use stretchcap_schemas::StreamRecord;
@@ -62,14 +62,7 @@ pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn 
     let sim = SimulateSpec { world, out: dir.to_path_buf(), overwrite: true, no_c3d: true, json: false, quiet: true };
     simulate(&sim, &Quiet).with_context(|| format!("simulating {scenario} into {d}"))?;
     let spec = LabelSpec { session: dir.to_path_buf(), fill: take.fill, quiet: true, ..LabelSpec::default() };
-    // The automatic start fails outright, or starts from a wrong match that leaves a marker
-    // unlabeled all through the take, so that no frame is kept (an operator sees that at once).
-    let failed = match label(&spec) {
-        Err(automatic) => Some(crate::error::chain(&automatic)),
-        Ok(l) if l.summary.frames_kept == 0 => Some(format!("it kept none of {} frames", l.summary.frames)),
-        Ok(_) => None,
-    };
-    if let Some(why) = failed {
+    if let Some(why) = failed_start(&label(&spec)) {
         // The paper's own start: an operator matches the three frame markers' tracks by
         // hand. Here the simulator's truth plays the operator.
         let pins = dir.join("frame-marker-pins.toml");
@@ -82,6 +75,17 @@ pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn 
         label(&spec).with_context(|| format!("labeling {d}"))?;
     }
     Ok(dir.to_path_buf())
+}
+
+/// Why the automatic start failed, if it did: outright, or from a wrong match that left a
+/// marker unlabeled all through the take, so that no frame is kept (an operator sees that
+/// at once).
+fn failed_start(automatic: &crate::Result<Labeled>) -> Option<String> {
+    match automatic {
+        Err(e) => Some(crate::error::chain(e)),
+        Ok(l) if l.summary.frames_kept == 0 => Some(format!("it kept none of {} frames", l.summary.frames)),
+        Ok(_) => None,
+    }
 }
 
 /// Corrections pinning the first true track of each frame marker, as an operator would
@@ -104,4 +108,23 @@ fn frame_marker_pins(dir: &Path) -> crate::Result<String> {
         out.push_str(&format!("\n[[pin]]\ntrack = {}\nmarker = {k}\nframe = {}\n", t.track_id, t.first_frame.0));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stretchcap_stages::label_take::LabelSummary;
+
+    fn labeled(frames: usize, frames_kept: usize) -> crate::Result<Labeled> {
+        let summary = LabelSummary { frames, frames_kept, ..LabelSummary::default() };
+        Ok(Labeled { summary, seconds: 0.0, marker_names: None })
+    }
+
+    #[test]
+    fn a_start_that_keeps_no_frame_has_failed_and_one_that_keeps_any_has_not() {
+        assert_eq!(failed_start(&labeled(1325, 0)).as_deref(), Some("it kept none of 1325 frames"));
+        assert_eq!(failed_start(&labeled(1325, 1)), None);
+        let refused: crate::Result<Labeled> = Err(crate::Error::Refused("no anchor".into()));
+        assert_eq!(failed_start(&refused).as_deref(), Some("no anchor"));
+    }
 }
