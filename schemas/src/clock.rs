@@ -32,20 +32,23 @@ impl SystemClock {
     /// timeline on the wall clock by a whole time slice (4 ms seen on a loaded 2-core host),
     /// and every cross-process comparison of recordings with it.
     pub fn new() -> Self {
-        let mut best: Option<(std::time::Duration, Instant, i64)> = None;
-        for _ in 0..PAIRING_TRIES {
+        let pair = || {
             let before = Instant::now();
             let wall = wall_now_ns();
-            let after = Instant::now();
-            let gap = after.duration_since(before);
-            if best.is_none_or(|(g, _, _)| gap < g) {
-                best = Some((gap, before + gap / 2, wall));
-            }
-            if gap < PAIRING_GOOD_ENOUGH {
+            let gap = Instant::now().duration_since(before);
+            (gap, before + gap / 2, wall)
+        };
+        let mut best = pair();
+        for _ in 1..PAIRING_TRIES {
+            if best.0 < PAIRING_GOOD_ENOUGH {
                 break;
             }
+            let next = pair();
+            if next.0 < best.0 {
+                best = next;
+            }
         }
-        let (origin, wall) = best.map_or_else(|| (Instant::now(), wall_now_ns()), |(_, o, w)| (o, w));
+        let (_, origin, wall) = best;
         Self { origin, origin_wall: WallTimeNs(wall) }
     }
 

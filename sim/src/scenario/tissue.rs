@@ -101,16 +101,6 @@ impl Tissue {
         TissueAt { tissue: self, amounts, oval }
     }
 
-    /// How far the skin at `seat` has moved at `t`: (out, around, along), mm.
-    pub fn displacement(&self, seat: &Seat, t: f64) -> [f64; 3] {
-        self.at(t).displacement(seat)
-    }
-
-    /// The skin point at `seat` where the tissue has moved it at `t` (a seat on a table stays).
-    pub fn moved(&self, seat: &Seat, t: f64) -> Seat {
-        self.at(t).moved(seat)
-    }
-
     /// The two oval modes at `t` as one: its axis (rad) and flattening (relative, ≥ 0).
     fn oval_at(&self, t: f64) -> Option<(f64, f64)> {
         let [a, b] = self.ovals.as_slice() else { return None };
@@ -243,13 +233,13 @@ mod tests {
         let mut largest: f64 = 0.0;
         for k in 0..300 {
             let t = k as f64 * 0.1;
-            let d = tissue.displacement(&under, t);
+            let d = tissue.at(t).displacement(&under);
             let a = p.amount.value(t);
             for (d, u) in d.iter().zip(p.direction) {
                 assert!((d - a * u).abs() < 1e-12);
             }
             largest = largest.max(a.abs());
-            assert!(tissue.displacement(&far, t).iter().all(|x| x.abs() < 1e-6));
+            assert!(tissue.at(t).displacement(&far).iter().all(|x| x.abs() < 1e-6));
         }
         assert!(largest > 1.0 && largest <= 3.0 + 1e-12, "moved {largest} mm at most");
     }
@@ -281,8 +271,9 @@ mod tests {
         let radius = 40.0;
         let n = 720;
         let ring = |t: f64| -> Vec<V3> {
+            let now = tissue.at(t);
             (0..n)
-                .map(|k| tissue.moved(&Seat::Limb { theta: TAU * k as f64 / n as f64, z: 5.0, radius }, t).position())
+                .map(|k| now.moved(&Seat::Limb { theta: TAU * k as f64 / n as f64, z: 5.0, radius }).position())
                 .collect()
         };
         let perimeter = |ring: &[V3]| (0..n).map(|k| dist(ring[k], ring[(k + 1) % n])).sum::<f64>();
@@ -304,7 +295,7 @@ mod tests {
         // The skin on the oval's axis moves out by e·r (to first order in e).
         let t = 7.3;
         let (axis, e) = tissue.oval_at(t).unwrap();
-        let on_axis = tissue.displacement(&Seat::Limb { theta: axis, z: 0.0, radius }, t);
+        let on_axis = tissue.at(t).displacement(&Seat::Limb { theta: axis, z: 0.0, radius });
         assert!((on_axis[0] - e * radius).abs() < e * e * radius, "out {} against {}", on_axis[0], e * radius);
         assert!(on_axis[1].abs() < 1e-9, "the axis does not move around");
     }
@@ -336,8 +327,9 @@ mod tests {
             .map(|k| k as f64 * 0.1)
             .max_by(|a, b| p.amount.value(*a).abs().total_cmp(&p.amount.value(*b).abs()))
             .unwrap();
-        let [out, around, along] = tissue.displacement(&seat, t);
-        let Seat::Limb { theta, z, radius } = tissue.moved(&seat, t) else { unreachable!() };
+        let now = tissue.at(t);
+        let [out, around, along] = now.displacement(&seat);
+        let Seat::Limb { theta, z, radius } = now.moved(&seat) else { unreachable!() };
         assert!((radius - 40.0 - out).abs() < 1e-12);
         assert!((40.0 * (theta - p.theta) - around).abs() < 1e-9);
         assert!((z - p.z - along).abs() < 1e-12);
