@@ -5,6 +5,7 @@
 
 mod common;
 
+use stretchcap_sim::scenario::spec::DeformationSpec;
 use stretchcap_sim::scenario::stretch::{inverted_triangles, triangle_stretches};
 
 #[test]
@@ -144,6 +145,68 @@ fn the_biceps_elbow_bends_the_sheets_distal_end_and_nothing_else() {
     assert!(frames > 10, "the take flexes the elbow beyond 110° in only {frames} of 901 instants");
     assert!(distal_moved > 20.0, "the distal end moved only {distal_moved} mm");
     assert!(proximal_off < 1e-6, "the proximal half moved off radial by {proximal_off}");
+}
+
+/// The forearm's wrist bends the sheet's far end toward the hand's flexion, in a plane that
+/// turns with the twist (the hand turns with the forearm's far end), and leaves the sheet
+/// before the joint's region unbent (the sheet held where it was put on, the tissue still).
+#[test]
+fn the_forearms_wrist_bends_the_far_end_in_a_plane_that_turns_with_the_twist() {
+    let (mut spec, layout, mesh) = common::load("forearm");
+    spec.placement.slide_mm = 0.0;
+    spec.tissue.motion_mm = 0.0;
+    spec.tissue.ovalization = 0.0;
+    if let DeformationSpec::Twist { ellipticity, .. } = &mut spec.deformation {
+        *ellipticity = 0.0;
+    }
+    let s = stretchcap_sim::Scenario::new(spec, &layout, mesh, 5, 90.0).unwrap();
+    let seated = s.seated();
+    let z_min = seated.iter().map(|p| p[2]).fold(f64::MAX, f64::min);
+    let z_max = seated.iter().map(|p| p[2]).fold(f64::MIN, f64::max);
+    // Where the twist alone puts a seat: turned about the axis by the twist's share at its z.
+    let twisted = |p: &[f64; 3], deg: f64| {
+        let u = (p[2] - z_min) / (z_max - z_min);
+        let (sn, cs) = (deg.to_radians() * u * u * (3.0 - 2.0 * u)).sin_cos();
+        [p[0] * cs - p[1] * sn, p[0] * sn + p[1] * cs]
+    };
+    let (mut flexed, mut worst_deg, mut least_mm) = (0, 0.0_f64, f64::INFINITY);
+    for k in 0..=900 {
+        let pose = s.pose(k as f64 * 0.1);
+        assert_eq!(pose.drive.len(), 2, "twist and wrist flexion");
+        let (twist, flexion) = (pose.drive[0], pose.drive[1]);
+        for (p, q) in seated.iter().zip(&pose.vertices) {
+            // The joint's region starts at z = 45 - 90 / 2 = 0: before it the limb is straight.
+            if p[2] < -1.0 {
+                assert!((q[2] - p[2]).abs() < 1e-9, "a vertex before the wrist moved along the arm");
+            }
+        }
+        if flexion.abs() < 40.0 {
+            continue;
+        }
+        flexed += 1;
+        let far: Vec<[f64; 2]> = seated
+            .iter()
+            .zip(&pose.vertices)
+            .filter(|(p, _)| p[2] > z_max - 5.0)
+            .map(|(p, q)| {
+                let t = twisted(p, twist);
+                [q[0] - t[0], q[1] - t[1]]
+            })
+            .collect();
+        let n = far.len() as f64;
+        let d = far.iter().fold([0.0, 0.0], |a, v| [a[0] + v[0] / n, a[1] + v[1] / n]);
+        let toward = twist.to_radians() + if flexion > 0.0 { 0.0 } else { std::f64::consts::PI };
+        let off = (d[1].atan2(d[0]) - toward + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        worst_deg = worst_deg.max(off.abs().to_degrees());
+        least_mm = least_mm.min(d[0].hypot(d[1]));
+    }
+    eprintln!(
+        "{flexed} instants flexed beyond 40°: the far edge moved ≥ {least_mm:.1} mm sideways, at most {worst_deg:.2}° off the hand's turned plane"
+    );
+    assert!(flexed > 50, "the take flexes the wrist beyond 40° in only {flexed} of 901 instants");
+    assert!(least_mm > 5.0, "the far edge moved only {least_mm} mm at a strong flexion");
+    assert!(worst_deg < 2.0, "the far edge moved {worst_deg}° off the flexion plane turned by the twist");
 }
 
 /// A marker's centre sits its height out along the surface's normal: straight up on the

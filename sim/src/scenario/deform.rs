@@ -8,7 +8,7 @@ use rand::Rng;
 use crate::geom::{Capsule, V3, add, dot, normalize, scale, sub};
 use crate::motion::SmoothSignal;
 use crate::scenario::mount::Seat;
-use crate::scenario::spec::{DeformationSpec, ElbowSpec, MotionSpec};
+use crate::scenario::spec::{DeformationSpec, ElbowSpec, MotionSpec, WristSpec};
 
 /// A deformed vertex: where it is and which way its base surface faces.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,6 +84,8 @@ pub enum Deformation {
         max_deg: f64,
         /// Far-end ellipticity at full supination.
         ellipticity: f64,
+        /// The wrist under the distal end, if any.
+        wrist: Option<Joint>,
     },
     /// See [`DeformationSpec::Bulge`].
     Bulge {
@@ -96,7 +98,7 @@ pub enum Deformation {
         /// The largest height, mm.
         max: f64,
         /// The elbow under the distal end, if any.
-        elbow: Option<Elbow>,
+        elbow: Option<Joint>,
     },
     /// See [`DeformationSpec::Poke`].
     Poke {
@@ -114,9 +116,10 @@ pub enum Deformation {
     },
 }
 
-/// The elbow of a bulge scenario (see [`ElbowSpec`]).
+/// A joint under the sheet's distal end: the elbow of a bulge scenario (see [`ElbowSpec`])
+/// or the wrist of a twist (see [`WristSpec`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Elbow {
+pub struct Joint {
     /// Flexion, degrees.
     flexion: SmoothSignal,
     /// The flexion's range, degrees.
@@ -129,14 +132,40 @@ pub struct Elbow {
     hinge: f64,
     /// Fold at full flexion, mm.
     fold: f64,
-    /// Share of the bulge's height that follows the flexion.
+    /// Share of the bulge's height that follows the flexion (0 for a wrist).
     follow: f64,
 }
 
-impl Elbow {
+impl Joint {
+    fn new<R: Rng + ?Sized>(
+        rng: &mut R,
+        duration_s: f64,
+        every: f64,
+        range: [f64; 2],
+        [region, center, hinge, fold]: [f64; 4],
+        follow: f64,
+    ) -> Joint {
+        let rest = 0.0_f64.clamp(range[0].min(range[1]), range[0].max(range[1]));
+        Joint {
+            flexion: SmoothSignal::new(rng, duration_s, every, range[0], range[1], rest),
+            range,
+            region: region.max(1e-6),
+            center,
+            hinge,
+            fold,
+            follow: follow.clamp(0.0, 1.0),
+        }
+    }
+
     /// The bend at flexion `f` (degrees) and the fold's height then.
     fn bend(&self, f: f64) -> (Bend, f64) {
-        let b = Bend::new(f, 0.0, self.region, self.center, self.hinge);
+        self.bend_toward(f, 0.0)
+    }
+
+    /// As [`Joint::bend`], in a flexion plane turned by `turn` (rad) about the limb's axis.
+    fn bend_toward(&self, f: f64, turn: f64) -> (Bend, f64) {
+        let (s, c) = turn.sin_cos();
+        let b = Bend::new(f * c, f * s, self.region, self.center, self.hinge);
         let most = self.range[0].abs().max(self.range[1].abs()).to_radians();
         let fold = if most > 0.0 { self.fold * b.angle / most } else { 0.0 };
         (b, fold)
@@ -193,8 +222,13 @@ impl Deformation {
                     max_angle,
                 }
             }
-            DeformationSpec::Twist { max_deg, ellipticity } => {
-                Deformation::Twist { angle: signal(rng, [-max_deg, max_deg], 0.0), max_deg, ellipticity }
+            DeformationSpec::Twist { max_deg, ellipticity, ref wrist } => {
+                let angle = signal(rng, [-max_deg, max_deg], 0.0);
+                let wrist = wrist.as_ref().map(|w: &WristSpec| {
+                    let shape = [w.region_mm, w.center_mm, w.hinge_mm, w.fold_mm];
+                    Joint::new(rng, duration_s, every * 1.3, w.flexion_deg, shape, 0.0)
+                });
+                Deformation::Twist { angle, max_deg, ellipticity, wrist }
             }
             DeformationSpec::Bulge { max_mm, width_deg, length_mm, ref elbow } => Deformation::Bulge {
                 height: signal(rng, [0.0, max_mm], 0.0),
@@ -202,24 +236,8 @@ impl Deformation {
                 length: length_mm,
                 max: max_mm,
                 elbow: elbow.as_ref().map(|e: &ElbowSpec| {
-                    let rest =
-                        0.0_f64.clamp(e.flexion_deg[0].min(e.flexion_deg[1]), e.flexion_deg[0].max(e.flexion_deg[1]));
-                    Elbow {
-                        flexion: SmoothSignal::new(
-                            rng,
-                            duration_s,
-                            every * 1.3,
-                            e.flexion_deg[0],
-                            e.flexion_deg[1],
-                            rest,
-                        ),
-                        range: e.flexion_deg,
-                        region: e.region_mm.max(1e-6),
-                        center: e.center_mm,
-                        hinge: e.hinge_mm,
-                        fold: e.fold_mm,
-                        follow: e.follow.clamp(0.0, 1.0),
-                    }
+                    let shape = [e.region_mm, e.center_mm, e.hinge_mm, e.fold_mm];
+                    Joint::new(rng, duration_s, every * 1.3, e.flexion_deg, shape, e.follow)
                 }),
             },
             DeformationSpec::Poke { max_depth_mm, radius_mm } => {
@@ -259,7 +277,8 @@ impl Deformation {
         match self {
             Deformation::Inflate { .. } => vec!["diameter_factor".into()],
             Deformation::Bend { .. } => vec!["flexion_deg".into(), "deviation_deg".into(), "swell".into()],
-            Deformation::Twist { .. } => vec!["twist_deg".into()],
+            Deformation::Twist { wrist: None, .. } => vec!["twist_deg".into()],
+            Deformation::Twist { wrist: Some(_), .. } => vec!["twist_deg".into(), "wrist_flexion_deg".into()],
             Deformation::Bulge { elbow: None, .. } => vec!["bulge_mm".into()],
             Deformation::Bulge { elbow: Some(_), .. } => vec!["bulge_mm".into(), "flexion_deg".into()],
             Deformation::Poke { .. } => vec!["depth_mm".into(), "x_mm".into(), "y_mm".into()],
@@ -294,7 +313,11 @@ impl Deformation {
             Deformation::Bend { flexion, deviation, swell, .. } => {
                 vec![flexion.value(t), deviation.value(t), swell.value(t)]
             }
-            Deformation::Twist { angle, .. } => vec![angle.value(t)],
+            Deformation::Twist { angle, wrist, .. } => {
+                let mut d = vec![angle.value(t)];
+                d.extend(wrist.as_ref().map(|w| w.flexion.value(t)));
+                d
+            }
             Deformation::Bulge { height, elbow: None, .. } => vec![height.value(t)],
             Deformation::Bulge { height, elbow: Some(e), max, .. } => {
                 let f = e.flexion.value(t);
@@ -321,8 +344,10 @@ impl Deformation {
                 let sw = swell.value(t);
                 seats.iter().map(|s| b.apply(*s, fold_h, sw)).collect()
             }
-            Deformation::Twist { angle, max_deg, ellipticity } => {
+            Deformation::Twist { angle, max_deg, ellipticity, wrist } => {
                 let deg = angle.value(t);
+                // The hand turns with the forearm's far end, and so does its flexion plane.
+                let hand = wrist.as_ref().map(|w| w.bend_toward(w.flexion.value(t), deg.to_radians()));
                 let tau = deg.to_radians();
                 let supination = if *max_deg > 0.0 { 0.5 * (1.0 + (deg / max_deg).clamp(-1.0, 1.0)) } else { 0.0 };
                 let span = (extent.z_max - extent.z_min).max(1e-9);
@@ -334,7 +359,10 @@ impl Deformation {
                             let w = u * u * (3.0 - 2.0 * u);
                             let radius = radius * (1.0 + ellipticity * supination * w * (2.0 * theta).cos());
                             let seat = Seat::Limb { theta: theta + tau * w, z, radius };
-                            Placed { position: seat.position(), normal: seat.normal() }
+                            match &hand {
+                                Some((b, fold)) => b.apply(seat, *fold, 0.0),
+                                None => Placed { position: seat.position(), normal: seat.normal() },
+                            }
                         }
                         table => Placed { position: table.position(), normal: table.normal() },
                     })
@@ -397,6 +425,10 @@ impl Deformation {
             (Deformation::Bulge { elbow: Some(e), .. }, Some(r)) => {
                 let (b, _) = e.bend(e.flexion.value(t));
                 bent_limb(&b, e.fold, extent, r, reach)
+            }
+            (Deformation::Twist { angle, wrist: Some(w), .. }, Some(r)) => {
+                let (b, _) = w.bend_toward(w.flexion.value(t), angle.value(t).to_radians());
+                bent_limb(&b, w.fold, extent, r, reach)
             }
             (Deformation::Poke { events, radius }, _) => match active_poke(events, t) {
                 Some((e, d)) => {

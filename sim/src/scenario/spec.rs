@@ -37,6 +37,30 @@ pub struct ScenarioSpec {
     /// The tissue under the sheet moving on its own.
     #[serde(default)]
     pub tissue: TissueSpec,
+    /// The board that reads the sheet (left out of a manifest when it is the default).
+    #[serde(default, skip_serializing_if = "BoardSpec::is_default")]
+    pub board: BoardSpec,
+}
+
+/// The board that reads the sheet (`[board]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoardSpec {
+    /// Whether the layout's groups (sub-sensors) are timed at once, each by its own NE555
+    /// (true), or one after another through one, each after its own settling time.
+    pub parallel_groups: bool,
+}
+
+impl Default for BoardSpec {
+    fn default() -> Self {
+        BoardSpec { parallel_groups: true }
+    }
+}
+
+impl BoardSpec {
+    fn is_default(&self) -> bool {
+        *self == BoardSpec::default()
+    }
 }
 
 fn default_duration() -> f64 {
@@ -89,6 +113,11 @@ pub enum DeformationSpec {
         /// sensor can tell pronation from supination.
         #[serde(default)]
         ellipticity: f64,
+        /// The wrist under the sheet's distal end (`[deformation.wrist]`): the hand flexing
+        /// bends that end, in a plane that turns with the twist. None: the wrist stays
+        /// straight.
+        #[serde(default)]
+        wrist: Option<WristSpec>,
     },
     /// A muscle bulging under a sensor wrapped around the upper arm.
     Bulge {
@@ -142,6 +171,26 @@ pub struct ElbowSpec {
     /// flexes), 0 to 1; the rest moves on the bulge's own signal.
     #[serde(default)]
     pub follow: f64,
+}
+
+/// The wrist of a forearm scenario (`[deformation.wrist]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WristSpec {
+    /// Flexion range (palmar positive, in the hand's plane, which turns with the twist),
+    /// degrees.
+    pub flexion_deg: [f64; 2],
+    /// Length of the bending region along the axis, mm.
+    pub region_mm: f64,
+    /// Axial position of the joint's middle relative to the sensor's middle, mm. The limb
+    /// beyond it (the hand) moves; the forearm before it stays.
+    pub center_mm: f64,
+    /// As in `bend`: how far toward the inside of the bend the hinge line lies, mm.
+    #[serde(default)]
+    pub hinge_mm: f64,
+    /// Height of the skin fold on the inside of the bend at full flexion, mm.
+    #[serde(default)]
+    pub fold_mm: f64,
 }
 
 /// Timing and range of the driving motion.
