@@ -184,8 +184,9 @@ impl WorldSpec {
         }
         let duration = self.duration.unwrap_or(spec.duration_s);
         let name = spec.name.clone();
-        let scenario = Scenario::new(spec, &layout, mesh, self.seed, duration)?;
         let mut params = WorldParams::default();
+        params.board.parallel_channels = spec.board.parallel_groups;
+        let scenario = Scenario::new(spec, &layout, mesh, self.seed, duration)?;
         params.board.parasitic_reading = !self.no_parasitic;
         params.natnet = self.natnet;
         params.faults = FaultPlan {

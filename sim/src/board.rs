@@ -3,9 +3,11 @@
 //! Per round, the firmware switches through every step of the schedule (`Readout::steps`),
 //! then reads the parasitic pads once. Per step it waits `settle_us` for the switches,
 //! then times `periods` periods of each channel's NE555 with an input-capture timer at
-//! `timer_hz`. A channel is a sub-sensor read in parallel. The step ends when the slowest
-//! channel is done. The capacitance a channel sees is the sum of the cells the step's row
-//! measures, plus the circuit's parasitic capacitance, plus Gaussian reading noise.
+//! `timer_hz`. A channel is a sub-sensor, read in parallel (the step ends when the slowest
+//! channel is done) or, with `parallel_channels` off, one after another through one NE555,
+//! each after its own settling time. The capacitance a channel sees is the sum of the cells
+//! the step's row measures, plus the circuit's parasitic capacitance, plus Gaussian reading
+//! noise.
 //!
 //! Default parameters, with their sources:
 //! * R1 = 470 kΩ, R2 = 47 kΩ (paper, Appendix B);
@@ -46,6 +48,9 @@ pub struct BoardParams {
     /// Whether each round ends with a reading of the parasitic pads (switch off to test a
     /// board that never reports its parasitic capacitance).
     pub parasitic_reading: bool,
+    /// Whether a step times its channels at once, each on its own NE555 (true), or one
+    /// after another through one NE555, each after its own settling time.
+    pub parallel_channels: bool,
 }
 
 impl Default for BoardParams {
@@ -60,6 +65,7 @@ impl Default for BoardParams {
             boot_us: 1_000.0,
             clock: DeviceClock { offset_us: 3_600_000_000.0, drift_ppm: 20.0 },
             parasitic_reading: true,
+            parallel_channels: true,
         }
     }
 }
@@ -188,10 +194,13 @@ impl BoardEmulator {
         } else {
             (FrameKind::Parasitic, self.step as u16, vec![self.params.parasitic_pf; self.groups])
         };
-        self.advance_us(self.params.settle_us);
         let timed: Vec<(u32, f64)> = truths.iter().map(|&c| self.time_channel(c)).collect();
-        let slowest = timed.iter().map(|t| t.1).fold(0.0, f64::max);
-        self.advance_us(slowest);
+        if self.params.parallel_channels {
+            self.advance_us(self.params.settle_us);
+            self.advance_us(timed.iter().map(|t| t.1).fold(0.0, f64::max));
+        } else {
+            self.advance_us(timed.iter().map(|t| self.params.settle_us + t.1).sum());
+        }
         let frame = self.frame(kind, step, timed.iter().map(|t| t.0).collect());
         if self.step < self.steps.len() {
             self.step += 1;

@@ -39,6 +39,32 @@ fn readings_decode_to_the_true_capacitance_within_the_noise() {
     assert_eq!(board.next(&cells).frame.round, 1, "the round counter advances after the parasitic reading");
 }
 
+/// The biceps sheet's four sub-sensors: timed at once they give a round in a quarter of the
+/// time they take one after another through one NE555, which is the paper's biceps rate
+/// (its 2305 kept frames in 6 min and 1224 in 2 min, about 8 and 13 Hz before the ~20 % it
+/// discarded); the readings themselves are the same either way.
+#[test]
+fn the_biceps_board_read_one_sub_sensor_after_another_scans_at_the_papers_rate() {
+    let l = layout(2);
+    let cells = rest_pf(&l);
+    let rate = |parallel_channels: bool| {
+        let params = BoardParams { parallel_channels, ..BoardParams::default() };
+        let mut board = BoardEmulator::new(&l, params, 0, 4);
+        board.next(&cells);
+        let steps = board.readout().steps().len() + 1;
+        let start = board.now_ns();
+        let counts: Vec<Vec<u32>> = (0..steps * 10).map(|_| board.next(&cells).frame.counts).collect();
+        (10.0 / ((board.now_ns() - start) as f64 * 1e-9), counts, steps)
+    };
+    let ((parallel, a, steps), (serial, b, _)) = (rate(true), rate(false));
+    eprintln!(
+        "biceps-144 round rate at rest: {parallel:.1} Hz in parallel, {serial:.2} Hz one after another ({steps} steps)"
+    );
+    assert_eq!(a, b, "the same readings either way");
+    assert!((3.5..4.2).contains(&(parallel / serial)), "{parallel} / {serial}");
+    assert!((6.0..9.5).contains(&serial), "{serial} Hz");
+}
+
 /// The paper reports about 8 Hz with R1 = 470 kΩ, R2 = 47 kΩ on its 92-cell sensor.
 #[test]
 fn the_prototype_scans_at_about_8_hz() {
