@@ -46,6 +46,8 @@ enum Command {
     Train(commands::train::Args),
     /// A trained model's marker error on a labeled session.
     Eval(stretchcap_workflows::eval::EvalSpec),
+    /// Adapt a trained model to a new donning, from a short labeled take or a rest take.
+    Calibrate(stretchcap_workflows::calibrate::CalibrateSpec),
     /// The paper's tables regenerated on simulated sessions.
     Study(commands::study::StudyArgs),
     /// Mesh tools: deform a mesh by moving some of its vertices.
@@ -102,6 +104,7 @@ fn main() -> std::process::ExitCode {
         Command::Label(args) => commands::label::run(args),
         Command::Train(args) => commands::train::run(args),
         Command::Eval(args) => commands::eval::run(args),
+        Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Study(cmd) => commands::study::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Template(cmd) => commands::template::run(cmd),

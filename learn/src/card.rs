@@ -63,6 +63,43 @@ pub struct ModelCard {
     /// before the field read as f32).
     #[serde(default)]
     pub inference_precision: Precision,
+    /// Each cell's capacitance at the rest pose of the training sessions, pF (the median
+    /// over the rows whose markers lie nearest their rest positions): the baseline a rest
+    /// calibration scales a new donning's readings to. Absent in cards written before it.
+    #[serde(default)]
+    pub rest_cells_pf: Option<Vec<f64>>,
+    /// The calibrations applied since training, oldest first.
+    #[serde(default)]
+    pub calibrations: Vec<CalibrationRecord>,
+}
+
+/// How a model was calibrated to a donning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationMethod {
+    /// Per-cell gain and offset of the inputs fitted to a labeled take's markers.
+    MocapInputAffine,
+    /// Per-cell baselines re-estimated from a take of the rest pose, without mocap.
+    RestBaseline,
+}
+
+/// One calibration, as the card records it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationRecord {
+    /// How.
+    pub method: CalibrationMethod,
+    /// The take's session id.
+    pub take: String,
+    /// The take's directory, as given.
+    pub take_path: String,
+    /// Seconds of the take used (from its first round).
+    pub seconds: f64,
+    /// Rounds used: fitted and held out (mocap), or averaged (rest).
+    pub rows: usize,
+    /// The held-out rows' RMS coordinate error before and after, mm (mocap only).
+    pub held_out_rms_mm: Option<[f64; 2]>,
+    /// The stretchcap version that calibrated.
+    pub software_version: String,
 }
 
 impl ModelCard {
@@ -142,11 +179,17 @@ mod tests {
                 tried: vec![],
             },
             inference_precision: Precision::F32,
+            rest_cells_pf: Some(vec![1.0; 92]),
+            calibrations: vec![],
         };
-        // A card written before the precision field reads as f32.
+        // A card written before the precision, rest and calibration fields reads as f32,
+        // without a rest baseline, never calibrated.
         let mut json = serde_json::to_value(&card).unwrap();
-        json.as_object_mut().unwrap().remove("inference_precision");
-        assert_eq!(serde_json::from_value::<ModelCard>(json).unwrap().inference_precision, Precision::F32);
+        for key in ["inference_precision", "rest_cells_pf", "calibrations"] {
+            json.as_object_mut().unwrap().remove(key);
+        }
+        let old: ModelCard = serde_json::from_value(json).unwrap();
+        assert_eq!((old.inference_precision, old.rest_cells_pf, old.calibrations), (Precision::F32, None, vec![]));
         assert!(card.check_sensor(&id("aaaa", "bbbb")).is_ok());
         let e = card.check_sensor(&id("cccc", "bbbb")).unwrap_err().to_string();
         assert!(e.contains("layout") && e.contains("cccc"), "{e}");

@@ -5,6 +5,7 @@
 //!
 //! Pure: no async and no file I/O; checkpoints are produced and consumed as bytes.
 
+pub mod calibrate;
 mod card;
 mod dataset;
 mod error;
@@ -15,7 +16,7 @@ mod standardize;
 mod svr;
 mod trained;
 
-pub use card::{CARD_VERSION, FitSummary, ModelCard, SensorIdentity};
+pub use card::{CARD_VERSION, CalibrationMethod, CalibrationRecord, FitSummary, ModelCard, SensorIdentity};
 pub use dataset::Dataset;
 pub use error::{LearnError, Result};
 pub use linear::LinearRegression;

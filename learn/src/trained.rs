@@ -191,6 +191,32 @@ impl Regressor {
         }
     }
 
+    /// The standardization of its raw inputs.
+    pub fn input_scaling(&self) -> &Standardizer {
+        match self {
+            Regressor::Mlp(m) => &m.inputs,
+            Regressor::Linear(m) => &m.inputs,
+            Regressor::Svr(m) => &m.inputs,
+        }
+    }
+
+    /// Replaces the standardization of its raw inputs (a calibration's correction folded in).
+    pub fn set_input_scaling(&mut self, s: Standardizer) -> Result<()> {
+        if s.dim() != self.n_inputs() {
+            return Err(LearnError::Data(format!(
+                "an input scaling of {} cells for {} inputs",
+                s.dim(),
+                self.n_inputs()
+            )));
+        }
+        match self {
+            Regressor::Mlp(m) => m.inputs = s,
+            Regressor::Linear(m) => m.inputs = s,
+            Regressor::Svr(m) => m.inputs = s,
+        }
+        Ok(())
+    }
+
     /// Predicts row-major marker coordinates (mm) for row-major raw cell values (pF).
     pub fn predict(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let d = self.n_inputs();

@@ -200,3 +200,35 @@ fn q8_predicts_close_to_f32_and_switching_back_restores_f32_exactly() {
     let e = lr.set_precision(stretchcap_learn::Precision::Q8).unwrap_err().to_string();
     assert!(e.contains("q8") && e.contains("linear"), "{e}");
 }
+
+/// A new donning that gains and shifts every cell's reading: the MLP calibrated from a short
+/// labeled stretch of it (through the frozen network) gets back most of the error the
+/// shift cost, and its folded scaling predicts through the ordinary path.
+#[test]
+fn a_calibrated_mlp_recovers_most_of_a_donnings_input_shift() {
+    use stretchcap_learn::calibrate::fit_input_affine;
+    let (d, v) = toy(600, 0.0).split_by_time(0.2).unwrap();
+    let mut m = train(&d, &v, small(5, 60));
+    let donned = |set: &Dataset| {
+        let mut s = set.clone();
+        for row in s.inputs.chunks_exact_mut(6) {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = *x * (1.0 + 0.03 * (c as f32 - 2.5) / 2.5) + 0.5 * ((c % 3) as f32 - 1.0);
+            }
+        }
+        s
+    };
+    let test = toy(300, 40.0);
+    let (e0, e1) = (error(&m, &test), error(&m, &donned(&test)));
+    let (fit, held) = donned(&toy(200, 80.0)).split_by_time(0.25).unwrap();
+    let f = fit_input_affine(&m, &fit, &held).unwrap();
+    let scaling = f.affine.fold(m.input_scaling()).unwrap();
+    m.set_input_scaling(scaling).unwrap();
+    let e2 = error(&m, &donned(&test));
+    eprintln!(
+        "undonned {e0:.2} mm, donned {e1:.2} mm, calibrated {e2:.2} mm ({} steps, held-out rms {:?})",
+        f.steps, f.held_out_rms_mm
+    );
+    assert!(e1 > e0 + 3.0, "the shift costs too little to test: {e0} → {e1}");
+    assert!(e2 < e0 + 0.25 * (e1 - e0), "calibrated {e2} mm, undonned {e0}, donned {e1}");
+}

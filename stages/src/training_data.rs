@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use stretchcap_learn::{Dataset, SensorIdentity};
 use stretchcap_schemas::StreamRecord;
-use stretchcap_schemas::streams::{LabeledFrame, SyncQuality, SyncedFrame};
+use stretchcap_schemas::streams::{CellFrame, LabeledFrame, SyncQuality, SyncedFrame};
 use stretchcap_sensor::Layout;
 use stretchcap_sessions::{Manifest, SessionError, StreamReader, stream_names};
 
@@ -148,4 +148,54 @@ pub fn load_training_set(dirs: &[PathBuf]) -> Result<TrainingSet, TrainingDataEr
         });
     }
     Ok(set)
+}
+
+/// A take of the rest pose (no mocap needed): each cell's median reading over its first
+/// seconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestTake {
+    /// The take's session id.
+    pub session_id: String,
+    /// The sensor it was recorded with.
+    pub sensor: SensorIdentity,
+    /// Each cell's median capacitance over the rounds used, pF.
+    pub cells_pf: Vec<f64>,
+    /// Complete rounds used.
+    pub rounds: usize,
+    /// Their span from the take's first complete round, s.
+    pub seconds: f64,
+}
+
+/// The rest readings of `dir` over its first `seconds` of complete rounds
+/// (`cell_frames`); refused with fewer than `min_rounds` such rounds.
+pub fn load_rest_take(dir: &Path, seconds: f64, min_rounds: usize) -> Result<RestTake, TrainingDataError> {
+    let path = dir.display().to_string();
+    let session_err = |source| TrainingDataError::Session { path: path.clone(), source };
+    let unusable = |message: String| TrainingDataError::Unusable { path: path.clone(), message };
+    let manifest = Manifest::read(dir).map_err(session_err)?;
+    let sensor = sensor_identity(&session_layout(dir, &manifest)?);
+    if !stream_names(dir).map_err(session_err)?.contains(CellFrame::STREAM) {
+        return Err(unusable(format!("no {} stream: the take has no board readings", CellFrame::STREAM)));
+    }
+    let frames = StreamReader::<CellFrame>::open(dir).map_err(session_err)?.read_all().map_err(session_err)?;
+    let complete: Vec<&CellFrame> = frames.iter().filter(|f| f.complete && f.cells_pf.len() == sensor.cells).collect();
+    let Some(first) = complete.first().map(|f| f.host_time_ns.0) else {
+        return Err(unusable("no complete round".into()));
+    };
+    let limit = first.saturating_add((seconds.max(0.0) * 1e9) as u64);
+    let used: Vec<&&CellFrame> = complete.iter().take_while(|f| f.host_time_ns.0 <= limit).collect();
+    if used.len() < min_rounds {
+        return Err(unusable(format!(
+            "{} complete rounds in its first {seconds} s; a rest calibration needs at least {min_rounds}",
+            used.len()
+        )));
+    }
+    let span = used.last().map_or(0, |f| f.host_time_ns.0 - first) as f64 * 1e-9;
+    let cells_pf = (0..sensor.cells)
+        .map(|j| {
+            let mut v: Vec<f64> = used.iter().map(|f| f.cells_pf[j]).collect();
+            stretchcap_learn::calibrate::median(&mut v)
+        })
+        .collect();
+    Ok(RestTake { session_id: manifest.session_id, sensor, cells_pf, rounds: used.len(), seconds: span })
 }

@@ -97,6 +97,8 @@ pub struct Evaluated {
     pub evaluation: Evaluation,
     /// The error-over-time plot.
     pub plot: PathBuf,
+    /// The calibrations the model's card records, oldest first.
+    pub calibrations: Vec<stretchcap_learn::CalibrationRecord>,
 }
 
 /// Scores the model `args.model` on `args.session` and draws its error over time.
@@ -116,5 +118,11 @@ pub fn eval(args: &EvalSpec) -> crate::Result<Evaluated> {
         dir.join(format!("eval-{}.svg", e.session_id))
     });
     std::fs::write(&plot, error_plot(&e, kind)?).with_context(|| format!("writing {}", plot.display()))?;
-    Ok(Evaluated { kind: kind.to_string(), precision: model.regressor.precision(), evaluation: e, plot })
+    Ok(Evaluated {
+        kind: kind.to_string(),
+        precision: model.regressor.precision(),
+        evaluation: e,
+        plot,
+        calibrations: model.card.calibrations.clone(),
+    })
 }

@@ -5,8 +5,8 @@
 //!
 //! * [`simulate`], [`record`] (live capture), [`replay`], [`import`]: sessions in;
 //!   [`export`]: sessions out to other tools (XDF);
-//! * [`label`] (with [`label_report`]), [`train`], [`eval`]: the labeler, trainer and
-//!   evaluation over sessions;
+//! * [`label`] (with [`label_report`]), [`train`], [`eval`], [`calibrate`]: the labeler,
+//!   trainer, evaluation over sessions and a model adapted to a new donning;
 //! * [`demo`] (with [`demo_take`], [`demo_report`]), [`study`] (over [`pipeline`]);
 //! * [`archive`]: sessions pushed to a lab archive (Delta Lake) and SQL over it;
 //! * [`mesh`]: deforming any mesh by handles; [`observe`]: how a step reports progress.
@@ -14,6 +14,7 @@
 mod error;
 
 pub mod archive;
+pub mod calibrate;
 pub mod demo;
 pub mod demo_figures;
 pub mod demo_report;

@@ -287,6 +287,8 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
         regressor: meta,
         fit: outcome.fit,
         inference_precision: args.precision,
+        rest_cells_pf: rest_cells(set)?,
+        calibrations: Vec::new(),
     };
     save_model(&dir, &regressor, &card)?;
     remove_checkpoint(&dir)?;
@@ -296,4 +298,14 @@ pub fn train(args: &TrainSpec, set: &TrainingSet, observer: &dyn Observer) -> cr
     )?;
     session.close(status)?;
     Ok(Trained { dir, card, resumed_from: outcome.resumed_from })
+}
+
+/// The training sessions' rest baseline per cell (see [`ModelCard::rest_cells_pf`]): the
+/// rest positions are the layout's marker cells on its rest mesh, the frame the labeled
+/// markers' local positions are in.
+fn rest_cells(set: &TrainingSet) -> crate::Result<Option<Vec<f64>>> {
+    let mesh = stretchcap_sensor::mesh::build_mesh(&set.layout, stretchcap_sensor::mesh::MeshParams::default())
+        .with_context(|| format!("the mesh of layout {:?}", set.layout.name))?;
+    let rest: Vec<[f64; 3]> = set.layout.markers.iter().map(|&c| mesh.rest[mesh.cell_center[c] as usize]).collect();
+    Ok(stretchcap_learn::calibrate::rest_baseline(&set.rows, &rest))
 }

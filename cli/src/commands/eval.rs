@@ -20,6 +20,7 @@ pub fn run(args: EvalSpec) -> anyhow::Result<()> {
                 "std_mm": s.std_mm,
                 "max_mm": s.max_mm,
                 "per_marker_mean_mm": s.per_marker_mean_mm,
+                "calibrations": done.calibrations,
                 "plot": plot,
             }))?
         );
@@ -35,6 +36,9 @@ pub fn run(args: EvalSpec) -> anyhow::Result<()> {
             s.max_mm,
             plot.display()
         );
+        for c in &done.calibrations {
+            println!("  calibrated from {} ({:?}, {:.1} s, {} rounds)", c.take, c.method, c.seconds, c.rows);
+        }
     }
     Ok(())
 }

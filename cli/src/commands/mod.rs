@@ -2,6 +2,7 @@
 //! workflow call and prints what came back.
 
 pub mod archive;
+pub mod calibrate;
 pub mod config;
 pub mod ctl;
 pub mod demo;

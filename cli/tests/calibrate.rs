@@ -1,0 +1,102 @@
+//! `stretchcap calibrate` on simulated takes: a model trained on one donning of the wrist is
+//! calibrated to another from a labeled take and from a rest take; each writes a new model
+//! whose card records the calibration (and `eval` reports it), the input model's files stay
+//! as they were, and a take of another sensor, one too short or one without labels is
+//! refused by name.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn stretchcap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stretchcap")).args(args).output().unwrap()
+}
+
+fn ok(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null)
+}
+
+fn refused(o: &Output, says: &[&str]) {
+    assert!(!o.status.success(), "accepted: {}", String::from_utf8_lossy(&o.stdout));
+    let e = String::from_utf8_lossy(&o.stderr);
+    for s in says {
+        assert!(e.contains(s), "the error does not say {s:?}: {e}");
+    }
+}
+
+/// Simulates a take (labeled unless `label` is false) and returns its directory.
+fn take(dir: &Path, scenario: &str, extra: &[&str], label: bool) -> String {
+    let s = dir.to_str().unwrap().to_string();
+    let mut args = vec!["simulate", "--scenario", scenario, "--no-c3d", "--quiet", "--out", &s];
+    args.extend(extra);
+    ok(&stretchcap(&args));
+    if label {
+        ok(&stretchcap(&["label", &s, "--quiet"]));
+    }
+    s
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path();
+    let train = take(&p.join("train"), "wrist", &["--duration", "60", "--seed", "1"], true);
+    let model = p.join("model");
+    let m = model.to_str().unwrap();
+    ok(&stretchcap(&["train", &train, "--model", "linear", "--out", m, "--quiet"]));
+    let card: serde_json::Value = serde_json::from_slice(&std::fs::read(model.join("model.json")).unwrap()).unwrap();
+    assert_eq!(card["rest_cells_pf"].as_array().map(Vec::len), Some(92), "the card records the rest baseline");
+    let before = files(&model);
+
+    let donned = ["--duration", "30", "--donning", "2"];
+    let cal = take(&p.join("cal"), "wrist", &[&donned[..], &["--seed", "11"]].concat(), true);
+    let test = take(&p.join("test"), "wrist", &[&donned[..], &["--seed", "12"]].concat(), true);
+    let rest = take(&p.join("rest"), "wrist", &[&donned[..], &["--seed", "13", "--range", "0,0"]].concat(), false);
+
+    let by_mocap = p.join("by-mocap");
+    let j = ok(&stretchcap(&["calibrate", m, "--session", &cal, "--out", by_mocap.to_str().unwrap(), "--json"]));
+    assert_eq!(j["method"], "mocap_input_affine", "{j}");
+    assert!(j["rows"].as_u64().unwrap() >= 40, "{j}");
+    let [a, b] = [0, 1].map(|i| j["held_out_rms_mm"][i].as_f64().unwrap());
+    assert!(b <= a, "the held-out rows got worse: {a} → {b}");
+
+    let by_rest = p.join("by-rest");
+    let j = ok(&stretchcap(&["calibrate", m, "--rest", &rest, "--out", by_rest.to_str().unwrap(), "--json"]));
+    assert_eq!(j["method"], "rest_baseline", "{j}");
+    assert!(j["rows"].as_u64().unwrap() >= 8, "{j}");
+
+    for (dir, method) in [(&by_mocap, "mocap_input_affine"), (&by_rest, "rest_baseline")] {
+        let e = ok(&stretchcap(&["eval", dir.to_str().unwrap(), "--session", &test, "--json"]));
+        assert_eq!(e["calibrations"][0]["method"], method, "{e}");
+        assert!(e["mean_mm"].as_f64().unwrap().is_finite(), "{e}");
+    }
+    let plain =
+        ok(&stretchcap(&["eval", m, "--session", &test, "--json", "--plot", p.join("e.svg").to_str().unwrap()]));
+    assert_eq!(plain["calibrations"].as_array().map(Vec::len), Some(0), "{plain}");
+    assert_eq!(files(&model), before, "the input model was changed");
+
+    // Refusals, each naming the take and the reason.
+    let other = take(&p.join("other"), "biceps", &["--duration", "8"], true);
+    let o = p.join("o").to_str().unwrap().to_string();
+    refused(&stretchcap(&["calibrate", m, "--session", &other, "--out", &o]), &["other", "another sensor"]);
+    refused(
+        &stretchcap(&["calibrate", m, "--session", &cal, "--seconds", "2", "--out", &o]),
+        &["cal", "needs at least 40"],
+    );
+    refused(&stretchcap(&["calibrate", m, "--session", &rest, "--out", &o]), &["rest", "label"]);
+    refused(&stretchcap(&["calibrate", m, "--session", &cal, "--out", m]), &["is the model being calibrated"]);
+    assert_eq!(files(&model), before, "a refused calibration changed the input model");
+}

@@ -1,0 +1,151 @@
+//! `stretchcap calibrate MODEL (--session TAKE | --rest TAKE) --out MODEL2`: a trained model
+//! adapted to a new donning of its sheet, written as a new model directory. The correction
+//! is a per-cell affine map of the inputs folded into the model's input scaling
+//! (`stretchcap_learn::calibrate`); the weights are copied as they are, and the input
+//! model is never modified.
+
+use std::path::{Path, PathBuf};
+
+use crate::{Context, bail};
+use stretchcap_learn::calibrate::{fit_input_affine, rest_scaling};
+use stretchcap_learn::{CalibrationMethod, CalibrationRecord};
+use stretchcap_models::{CARD_FILE, load_model, save_model};
+use stretchcap_stages::training_data::{load_rest_take, load_training_set};
+
+/// Labeled rounds a calibration from mocap needs at the least: three quarters fitted, the
+/// last quarter held out to stop on.
+pub const MIN_MOCAP_ROWS: usize = 40;
+/// Complete rounds a rest calibration needs at the least.
+pub const MIN_REST_ROUNDS: usize = 8;
+
+/// Arguments of `calibrate`.
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct CalibrateSpec {
+    /// The trained model (its directory or model.json).
+    pub model: PathBuf,
+    /// A labeled take of the new donning (mocap present): a gain and an offset per cell
+    /// fitted to its markers through the model.
+    #[cfg_attr(feature = "clap", arg(long, conflicts_with = "rest", required_unless_present = "rest"))]
+    pub session: Option<PathBuf>,
+    /// A take of the rest pose after donning (no mocap needed): each cell's baseline (`C0`
+    /// of eq. 7) re-estimated against the training sessions' rest readings.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub rest: Option<PathBuf>,
+    /// Seconds of the take used, from its first round [default: 20 with --session, 3 with
+    /// --rest].
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub seconds: Option<f64>,
+    /// The calibrated model's directory (new, or an earlier model to replace).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub out: PathBuf,
+    /// Print the result as JSON.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub json: bool,
+}
+
+/// A calibrated model written.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    /// Its directory.
+    pub dir: PathBuf,
+    /// What the card now records of this calibration.
+    pub record: CalibrationRecord,
+}
+
+fn model_dir(path: &Path) -> PathBuf {
+    if path.file_name().is_some_and(|n| n == CARD_FILE) {
+        path.parent().map(Path::to_path_buf).unwrap_or_default()
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// Refuses an output that is the input model or a folder holding something other than a
+/// model.
+fn check_out(model: &Path, out: &Path) -> crate::Result<()> {
+    let same = match (std::fs::canonicalize(model), std::fs::canonicalize(out)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        bail!("--out {} is the model being calibrated; a calibration writes a new model", out.display());
+    }
+    let non_empty = std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false);
+    if non_empty && !out.join(CARD_FILE).is_file() {
+        bail!("{} exists and is not a model directory; choose another --out", out.display());
+    }
+    Ok(())
+}
+
+/// Calibrates `spec.model` from the take `spec` names into `spec.out`.
+pub fn calibrate(spec: &CalibrateSpec) -> crate::Result<Calibrated> {
+    let model_path = model_dir(&spec.model);
+    check_out(&model_path, &spec.out)?;
+    let mut model = load_model(&model_path)?;
+    let (record, scaling) = match (&spec.session, &spec.rest) {
+        (Some(take), None) => from_mocap(&model, take, spec.seconds.unwrap_or(20.0))?,
+        (None, Some(take)) => from_rest(&model, take, spec.seconds.unwrap_or(3.0))?,
+        _ => bail!("give one calibration take: --session (labeled, with mocap) or --rest (the rest pose)"),
+    };
+    model.regressor.set_input_scaling(scaling.clone())?;
+    model.card.regressor.inputs = scaling;
+    model.card.calibrations.push(record.clone());
+    save_model(&spec.out, &model.regressor, &model.card)?;
+    Ok(Calibrated { dir: spec.out.clone(), record })
+}
+
+type Correction = (CalibrationRecord, stretchcap_learn::Standardizer);
+
+fn from_mocap(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) -> crate::Result<Correction> {
+    let t = take.display();
+    let set = load_training_set(&[take.to_path_buf()]).with_context(|| format!("reading the calibration take {t}"))?;
+    model.card.check_sensor(&set.sensor).with_context(|| format!("calibrating from {t}"))?;
+    let first = set.host_time_ns.first().copied().unwrap_or(0);
+    let limit = first.saturating_add((seconds.max(0.0) * 1e9) as u64);
+    let rows: Vec<usize> = (0..set.rows.len()).filter(|&i| set.host_time_ns[i] <= limit).collect();
+    if rows.len() < MIN_MOCAP_ROWS {
+        bail!(
+            "the calibration take {t} has {} labeled rounds in its first {seconds} s; a calibration from mocap needs at least {MIN_MOCAP_ROWS}",
+            rows.len()
+        );
+    }
+    let used = set.rows.subset(&rows);
+    let (fit, held_out) = used.split_by_time(0.25)?;
+    let f = fit_input_affine(&model.regressor, &fit, &held_out).with_context(|| format!("calibrating from {t}"))?;
+    let scaling = f.affine.fold(model.regressor.input_scaling())?;
+    let span = rows.last().map_or(0, |&i| set.host_time_ns[i] - first) as f64 * 1e-9;
+    let record = CalibrationRecord {
+        method: CalibrationMethod::MocapInputAffine,
+        take: set.sessions.first().cloned().unwrap_or_default(),
+        take_path: t.to_string(),
+        seconds: span,
+        rows: rows.len(),
+        held_out_rms_mm: Some(f.held_out_rms_mm),
+        software_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    Ok((record, scaling))
+}
+
+fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) -> crate::Result<Correction> {
+    let t = take.display();
+    let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
+    model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
+    let Some(trained) = &model.card.rest_cells_pf else {
+        bail!(
+            "the model's card has no rest baseline (it was trained before cards recorded one); retrain it, or calibrate from a labeled take (--session)"
+        );
+    };
+    let scaling = rest_scaling(model.regressor.input_scaling(), trained, &rest.cells_pf)
+        .with_context(|| format!("calibrating from {t}"))?;
+    let record = CalibrationRecord {
+        method: CalibrationMethod::RestBaseline,
+        take: rest.session_id,
+        take_path: t.to_string(),
+        seconds: rest.seconds,
+        rows: rest.rounds,
+        held_out_rms_mm: None,
+        software_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    Ok((record, scaling))
+}
