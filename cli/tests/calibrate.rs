@@ -64,7 +64,7 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
     let donned = ["--duration", "30", "--donning", "2"];
     let cal = take(&p.join("cal"), "wrist", &[&donned[..], &["--seed", "11"]].concat(), true);
     let test = take(&p.join("test"), "wrist", &[&donned[..], &["--seed", "12"]].concat(), true);
-    let rest = take(&p.join("rest"), "wrist", &[&donned[..], &["--seed", "13", "--range", "0,0"]].concat(), false);
+    let rest = take(&p.join("rest"), "wrist", &[&donned[..], &["--seed", "13", "--still"]].concat(), false);
 
     let by_mocap = p.join("by-mocap");
     let j = ok(&stretchcap(&["calibrate", m, "--session", &cal, "--out", by_mocap.to_str().unwrap(), "--json"]));
@@ -93,10 +93,38 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
     let o = p.join("o").to_str().unwrap().to_string();
     refused(&stretchcap(&["calibrate", m, "--session", &other, "--out", &o]), &["other", "another sensor"]);
     refused(
-        &stretchcap(&["calibrate", m, "--session", &cal, "--seconds", "2", "--out", &o]),
-        &["cal", "needs at least 40"],
+        &stretchcap(&["calibrate", m, "--session", &cal, "--seconds", "1", "--out", &o]),
+        &["cal", "needs at least 20"],
     );
     refused(&stretchcap(&["calibrate", m, "--session", &rest, "--out", &o]), &["rest", "label"]);
     refused(&stretchcap(&["calibrate", m, "--session", &cal, "--out", m]), &["is the model being calibrated"]);
     assert_eq!(files(&model), before, "a refused calibration changed the input model");
+}
+
+/// A short `study calibration`: its table holds the in-session row and, pooled over the new
+/// donnings, the uncalibrated, rest and per-length mocap rows, with the command first.
+#[test]
+fn a_short_calibration_study_writes_every_case() {
+    let tmp = tempfile::tempdir().unwrap();
+    let work = tmp.path().join("study");
+    let md = tmp.path().join("calibration.md");
+    let args = ["study", "calibration", "--train-s", "40", "--test-s", "15", "--hidden", "32,32", "--epochs", "4"];
+    let more = ["--new-donnings", "1", "--seconds", "5,10", "--work", work.to_str().unwrap(), "--out"];
+    ok(&stretchcap(&[&args[..], &more[..], &[md.to_str().unwrap()]].concat()));
+    let table = std::fs::read_to_string(&md).unwrap();
+    assert!(table.starts_with("Made by `stretchcap study calibration --train-s 40"), "{table}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(md.with_extension("json")).unwrap()).unwrap();
+    let cases: Vec<(String, f64)> = json["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["case"].as_str().unwrap().to_string(), r["seconds"].as_f64().unwrap()))
+        .collect();
+    let want = [("in-session", 0.0), ("uncalibrated", 0.0), ("rest", 3.0), ("mocap", 5.0), ("mocap", 10.0)];
+    assert_eq!(cases, want.map(|(c, s)| (c.to_string(), s)).to_vec(), "{json}");
+    for r in json["rows"].as_array().unwrap() {
+        let (mean, max) = (r["mean_mm"].as_f64().unwrap(), r["max_mm"].as_f64().unwrap());
+        assert!(mean > 0.0 && mean <= max, "{r}");
+    }
 }

@@ -60,6 +60,10 @@ pub struct WorldSpec {
     /// (the same number, the same donning).
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 0))]
     pub donning: u64,
+    /// The subject holds the rest pose all take (every driving value at rest): the take a
+    /// rest calibration (`calibrate --rest`) reads.
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub still: bool,
     /// Probability that a serial byte is corrupted.
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.0))]
     pub corrupt: f64,
@@ -125,6 +129,7 @@ impl WorldSpec {
             rotate: None,
             shift: None,
             donning: 0,
+            still: false,
             corrupt: 0.0,
             drop: 0.0,
             reset_at: Vec::new(),
@@ -167,6 +172,9 @@ impl WorldSpec {
         }
         if self.donning != 0 {
             spec.placement.donning = self.donning;
+        }
+        if self.still {
+            spec.motion.hold_rest = true;
         }
         if let Some(s) = self.shift {
             spec.placement.shift_mm[0] = s;

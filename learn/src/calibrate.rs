@@ -258,7 +258,7 @@ fn linear_affine(w: &[f64], c: &[f64], s: &Standardizer, set: &Dataset, ridge: f
     Ok(InputAffine { gain, offset })
 }
 
-/// The MLP's ridge on `(g − 1, β)`, per cell, against the mean squared standardized error.
+/// The MLP's ridge on `(ln g, β)`, per cell, against the mean squared standardized error.
 const MLP_RIDGE: f64 = 1e-3;
 /// Adam's step size on gain and offset.
 const MLP_LR: f64 = 0.01;
@@ -274,18 +274,19 @@ fn mlp_affine(m: &crate::trained::TrainedMlp, fit: &Dataset, held_out: &Dataset)
     let z = Tensor::from_vec(m.inputs.applied(&fit.inputs), (n, d), &dev)?;
     let t = Tensor::from_vec(m.targets.applied(&fit.targets), (n, o), &dev)?;
     let zh = Tensor::from_vec(m.inputs.applied(&held_out.inputs), (held_out.len(), d), &dev)?;
-    let gain = Var::ones((1, d), DType::F32, &dev)?;
+    // Gains are scale factors, positive: fitted as their logarithms.
+    let log_gain = Var::zeros((1, d), DType::F32, &dev)?;
     let offset = Var::zeros((1, d), DType::F32, &dev)?;
     let mut opt = AdamW::new(
-        vec![gain.clone(), offset.clone()],
+        vec![log_gain.clone(), offset.clone()],
         ParamsAdamW { lr: MLP_LR, weight_decay: 0.0, ..ParamsAdamW::default() },
     )?;
-    let read = |v: &Var| -> Result<Vec<f64>> {
-        Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?.into_iter().map(f64::from).collect())
+    let read = |v: &Tensor| -> Result<Vec<f64>> {
+        Ok(v.flatten_all()?.to_vec1::<f32>()?.into_iter().map(f64::from).collect())
     };
     // The held-out rows' RMS coordinate error (mm) with the correction as it stands.
     let held_out_error = || -> Result<f64> {
-        let zc = zh.broadcast_mul(gain.as_tensor())?.broadcast_add(offset.as_tensor())?;
+        let zc = zh.broadcast_mul(&log_gain.as_tensor().exp()?)?.broadcast_add(offset.as_tensor())?;
         let mut y = m.net.forward(&zc, false)?.flatten_all()?.to_vec1::<f32>()?;
         m.targets.invert(&mut y);
         let sq: f64 = y.iter().zip(&held_out.targets).map(|(a, b)| (f64::from(*a) - f64::from(*b)).powi(2)).sum();
@@ -295,17 +296,21 @@ fn mlp_affine(m: &crate::trained::TrainedMlp, fit: &Dataset, held_out: &Dataset)
     let (mut since, mut steps) = (0, 0);
     while steps < MLP_STEPS && since < MLP_PATIENCE {
         for _ in 0..MLP_CHECK {
-            let zc = z.broadcast_mul(gain.as_tensor())?.broadcast_add(offset.as_tensor())?;
+            let zc = z.broadcast_mul(&log_gain.as_tensor().exp()?)?.broadcast_add(offset.as_tensor())?;
             let y = m.net.forward(&zc, false)?;
             let fit_loss = (y - &t)?.sqr()?.mean_all()?;
-            let pull = ((gain.as_tensor() - 1.0)?.sqr()?.sum_all()? + offset.as_tensor().sqr()?.sum_all()?)?;
+            let pull = (log_gain.as_tensor().sqr()?.sum_all()? + offset.as_tensor().sqr()?.sum_all()?)?;
             let loss = (fit_loss + (pull * (MLP_RIDGE / d as f64))?)?;
             opt.backward_step(&loss)?;
             steps += 1;
         }
         let e = held_out_error()?;
         if e < best.0 {
-            best = (e, InputAffine { gain: read(&gain)?, offset: read(&offset)? }, steps);
+            best = (
+                e,
+                InputAffine { gain: read(&log_gain.as_tensor().exp()?)?, offset: read(offset.as_tensor())? },
+                steps,
+            );
             since = 0;
         } else {
             since += 1;

@@ -209,6 +209,23 @@ fn the_forearms_wrist_bends_the_far_end_in_a_plane_that_turns_with_the_twist() {
     assert!(worst_deg < 2.0, "the far edge moved {worst_deg}° off the flexion plane turned by the twist");
 }
 
+/// Held at rest (a calibration's "hold still"), every driving value of every limb scenario
+/// stays at its rest value all take.
+#[test]
+fn a_take_held_at_rest_keeps_every_driving_value_at_rest() {
+    for name in ["balloon", "elbow", "wrist", "forearm", "biceps"] {
+        let (mut spec, layout, mesh) = common::load(name);
+        spec.motion.hold_rest = true;
+        let s = stretchcap_sim::Scenario::new(spec, &layout, mesh, 9, 30.0).unwrap();
+        let rest = s.pose(0.0).drive;
+        for k in 0..=300 {
+            assert_eq!(s.pose(k as f64 * 0.1).drive, rest, "{name} moved at {} s", k as f64 * 0.1);
+        }
+        let moved = rest.iter().any(|v| *v != 0.0 && *v != 1.0);
+        assert!(!moved, "{name}: the rest drive is {rest:?}");
+    }
+}
+
 /// A marker's centre sits its height out along the surface's normal: straight up on the
 /// table, radially out on a limb, and along the deformed normal when the sheet bends.
 #[test]

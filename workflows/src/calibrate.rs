@@ -12,9 +12,11 @@ use stretchcap_learn::{CalibrationMethod, CalibrationRecord};
 use stretchcap_models::{CARD_FILE, load_model, save_model};
 use stretchcap_stages::training_data::{load_rest_take, load_training_set};
 
-/// Labeled rounds a calibration from mocap needs at the least: three quarters fitted, the
-/// last quarter held out to stop on.
-pub const MIN_MOCAP_ROWS: usize = 40;
+/// Labeled rounds a calibration from mocap needs at the least (2.5 s of the prototype's
+/// 8 Hz): three quarters fitted, the last quarter held out to stop on. Each round gives
+/// three coordinates per marker against two parameters per cell, so 15 fitted rounds of
+/// the 92-cell, 21-marker sheet are 945 equations for 184 unknowns, under a ridge.
+pub const MIN_MOCAP_ROWS: usize = 20;
 /// Complete rounds a rest calibration needs at the least.
 pub const MIN_REST_ROUNDS: usize = 8;
 

@@ -25,12 +25,14 @@ pub struct TakeSpec {
     pub donning: u64,
     /// Whether the labeler fills missing markers from its proxy.
     pub fill: bool,
+    /// The subject holds the rest pose all take.
+    pub still: bool,
 }
 
 impl TakeSpec {
     /// Take `seed` of `scenario`, `duration_s` long, of the written donning, filled.
     pub fn new(scenario: &str, seed: u64, duration_s: f64) -> TakeSpec {
-        TakeSpec { scenario: scenario.to_string(), seed, duration_s, donning: 0, fill: true }
+        TakeSpec { scenario: scenario.to_string(), seed, duration_s, donning: 0, fill: true, still: false }
     }
 }
 
@@ -54,6 +56,7 @@ pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn 
         seed: take.seed,
         duration: Some(take.duration_s),
         donning: take.donning,
+        still: take.still,
         ..WorldSpec::shipped(scenario)
     };
     if !fresh && is_prepared(dir, &world.build()?.config_json(), take.fill) {

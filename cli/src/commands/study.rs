@@ -1,9 +1,10 @@
-//! `stretchcap study predictors|sessions|interpolation`: the paper's tables on simulated
-//! sessions.
+//! `stretchcap study predictors|sessions|interpolation|calibration`: the paper's tables
+//! (and the calibration table) on simulated sessions.
 
 use anyhow::Context;
 use stretchcap_workflows::study::{
-    InterpolationArgs, PredictorArgs, SessionsArgs, Studied, interpolation, predictors, sessions_study,
+    CalibrationArgs, InterpolationArgs, PredictorArgs, SessionsArgs, Studied, calibration_study, interpolation,
+    predictors, sessions_study,
 };
 
 use super::stdout::{emit, emit_json};
@@ -29,6 +30,9 @@ pub enum StudyCommand {
     Sessions(SessionsArgs),
     /// The wrist MLP trained without the frames whose angle lies in [γ, β] (Table 3).
     Interpolation(InterpolationArgs),
+    /// The out-of-session takes of `study sessions`, uncalibrated, calibrated from a rest
+    /// take, and calibrated from 5–30 s of a labeled take.
+    Calibration(CalibrationArgs),
 }
 
 /// The command line as typed, for the table's head.
@@ -52,6 +56,10 @@ pub fn run(StudyArgs { command: cmd, json: as_json }: StudyArgs) -> anyhow::Resu
         StudyCommand::Interpolation(mut a) => {
             a.common.command = command_line();
             interpolation(&a, &notes)?
+        }
+        StudyCommand::Calibration(mut a) => {
+            a.common.command = command_line();
+            calibration_study(&a, &notes)?
         }
     };
     if as_json {

@@ -144,10 +144,12 @@ impl Joint {
         range: [f64; 2],
         [region, center, hinge, fold]: [f64; 4],
         follow: f64,
+        hold_rest: bool,
     ) -> Joint {
         let rest = 0.0_f64.clamp(range[0].min(range[1]), range[0].max(range[1]));
+        let (lo, hi) = if hold_rest { (rest, rest) } else { (range[0], range[1]) };
         Joint {
-            flexion: SmoothSignal::new(rng, duration_s, every, range[0], range[1], rest),
+            flexion: SmoothSignal::new(rng, duration_s, every, lo, hi, rest),
             range,
             region: region.max(1e-6),
             center,
@@ -194,8 +196,11 @@ impl Deformation {
         rng: &mut R,
     ) -> Self {
         let every = motion.mean_interval_s;
+        let hold = motion.hold_rest;
+        // Held at rest, a signal is drawn as ever (the take's other draws stay the same)
+        // with its range shut to the rest value.
         let signal = |rng: &mut R, full: [f64; 2], start: f64| {
-            let (lo, hi) = scaled(full, motion.range);
+            let (lo, hi) = if hold { (start, start) } else { scaled(full, motion.range) };
             SmoothSignal::new(rng, duration_s, every, lo, hi, start)
         };
         let radius = extent.radius.unwrap_or(40.0);
@@ -214,7 +219,7 @@ impl Deformation {
                 Deformation::Bend {
                     flexion: signal(rng, flexion_deg, rest(flexion_deg)),
                     deviation: signal(rng, deviation_deg, rest(deviation_deg)),
-                    swell: SmoothSignal::new(rng, duration_s, every * 1.5, 0.0, swell, 0.0),
+                    swell: SmoothSignal::new(rng, duration_s, every * 1.5, 0.0, if hold { 0.0 } else { swell }, 0.0),
                     region: region_mm,
                     center: center_mm,
                     hinge: hinge_mm,
@@ -226,7 +231,7 @@ impl Deformation {
                 let angle = signal(rng, [-max_deg, max_deg], 0.0);
                 let wrist = wrist.as_ref().map(|w: &WristSpec| {
                     let shape = [w.region_mm, w.center_mm, w.hinge_mm, w.fold_mm];
-                    Joint::new(rng, duration_s, every * 1.3, w.flexion_deg, shape, 0.0)
+                    Joint::new(rng, duration_s, every * 1.3, w.flexion_deg, shape, 0.0, hold)
                 });
                 Deformation::Twist { angle, max_deg, ellipticity, wrist }
             }
@@ -237,11 +242,11 @@ impl Deformation {
                 max: max_mm,
                 elbow: elbow.as_ref().map(|e: &ElbowSpec| {
                     let shape = [e.region_mm, e.center_mm, e.hinge_mm, e.fold_mm];
-                    Joint::new(rng, duration_s, every * 1.3, e.flexion_deg, shape, e.follow)
+                    Joint::new(rng, duration_s, every * 1.3, e.flexion_deg, shape, e.follow, hold)
                 }),
             },
             DeformationSpec::Poke { max_depth_mm, radius_mm } => {
-                let (lo, hi) = scaled([0.0, max_depth_mm], motion.range);
+                let (lo, hi) = if hold { (0.0, 0.0) } else { scaled([0.0, max_depth_mm], motion.range) };
                 let margin = radius_mm;
                 let (x0, x1) =
                     (extent.x_range[0] + margin, (extent.x_range[1] - margin).max(extent.x_range[0] + margin));

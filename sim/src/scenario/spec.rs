@@ -201,11 +201,15 @@ pub struct MotionSpec {
     pub mean_interval_s: f64,
     /// The part of the full range of motion used, as fractions `[lo, hi]` of it.
     pub range: [f64; 2],
+    /// The subject holds the rest pose all take: every driving value stays at its rest
+    /// (a calibration's "hold still"); the limb's sway and the tissue still move.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub hold_rest: bool,
 }
 
 impl Default for MotionSpec {
     fn default() -> Self {
-        MotionSpec { mean_interval_s: 2.0, range: [0.0, 1.0] }
+        MotionSpec { mean_interval_s: 2.0, range: [0.0, 1.0], hold_rest: false }
     }
 }
 
