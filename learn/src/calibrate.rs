@@ -166,32 +166,29 @@ pub fn fit_input_affine(model: &Regressor, fit: &Dataset, held_out: &Dataset) ->
             return Err(LearnError::Data(format!("no {name} rows")));
         }
     }
-    let before = rms_mm(model, held_out)?;
     match model {
         Regressor::Linear(m) => {
+            let before = rms_mm(model, held_out)?;
             let scaling = m.inputs.clone();
             // No correction is a candidate too: a calibration never makes the held-out
             // rows worse than they were.
-            let mut best: Option<(f64, InputAffine, f64)> = Some((before, InputAffine::identity(d), 0.0));
-            for ridge in [1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0] {
-                let affine = linear_affine(&m.weights, &m.intercept, &scaling, fit, ridge)?;
+            let (mut after, mut affine, mut ridge) = (before, InputAffine::identity(d), 0.0);
+            for penalty in [1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0] {
+                let candidate = linear_affine(&m.weights, &m.intercept, &scaling, fit, penalty)?;
                 // A penalty too weak for the take can turn a cell's gain over: not a reading
                 // any sensor gives, so not a candidate.
-                let Ok(folded) = affine.fold(&scaling) else { continue };
+                let Ok(folded) = candidate.fold(&scaling) else { continue };
                 let mut trial = Regressor::Linear(m.clone());
                 trial.set_input_scaling(folded)?;
                 let e = rms_mm(&trial, held_out)?;
-                if best.as_ref().is_none_or(|b| e < b.0) {
-                    best = Some((e, affine, ridge));
+                if e < after {
+                    (after, affine, ridge) = (e, candidate, penalty);
                 }
             }
-            let Some((after, affine, ridge)) = best else {
-                return Err(LearnError::Linalg("no ridge penalty gave a correction".into()));
-            };
             Ok(AffineFit { affine, held_out_rms_mm: [before, after], ridge, steps: 0 })
         }
         Regressor::Mlp(m) => {
-            let (affine, steps, after) = mlp_affine(m, fit, held_out)?;
+            let (affine, steps, [before, after]) = mlp_affine(m, fit, held_out)?;
             Ok(AffineFit { affine, held_out_rms_mm: [before, after], ridge: MLP_RIDGE, steps })
         }
         Regressor::Svr(_) => Err(LearnError::Setting(
@@ -268,7 +265,13 @@ const MLP_CHECK: usize = 10;
 /// Held-out checks without improvement before stopping.
 const MLP_PATIENCE: usize = 10;
 
-fn mlp_affine(m: &crate::trained::TrainedMlp, fit: &Dataset, held_out: &Dataset) -> Result<(InputAffine, usize, f64)> {
+/// The MLP's correction, the steps taken, and the held-out RMS before and after (both in
+/// f32, whatever precision the model predicts in).
+fn mlp_affine(
+    m: &crate::trained::TrainedMlp,
+    fit: &Dataset,
+    held_out: &Dataset,
+) -> Result<(InputAffine, usize, [f64; 2])> {
     let (n, d, o) = (fit.len(), fit.n_inputs, fit.n_outputs());
     let dev = Device::Cpu;
     let z = Tensor::from_vec(m.inputs.applied(&fit.inputs), (n, d), &dev)?;
@@ -292,7 +295,8 @@ fn mlp_affine(m: &crate::trained::TrainedMlp, fit: &Dataset, held_out: &Dataset)
         let sq: f64 = y.iter().zip(&held_out.targets).map(|(a, b)| (f64::from(*a) - f64::from(*b)).powi(2)).sum();
         Ok((sq / y.len().max(1) as f64).sqrt())
     };
-    let mut best = (held_out_error()?, InputAffine::identity(d), 0);
+    let before = held_out_error()?;
+    let mut best = (before, InputAffine::identity(d));
     let (mut since, mut steps) = (0, 0);
     while steps < MLP_STEPS && since < MLP_PATIENCE {
         for _ in 0..MLP_CHECK {
@@ -306,17 +310,13 @@ fn mlp_affine(m: &crate::trained::TrainedMlp, fit: &Dataset, held_out: &Dataset)
         }
         let e = held_out_error()?;
         if e < best.0 {
-            best = (
-                e,
-                InputAffine { gain: read(&log_gain.as_tensor().exp()?)?, offset: read(offset.as_tensor())? },
-                steps,
-            );
+            best = (e, InputAffine { gain: read(&log_gain.as_tensor().exp()?)?, offset: read(offset.as_tensor())? });
             since = 0;
         } else {
             since += 1;
         }
     }
-    Ok((best.1, steps, best.0))
+    Ok((best.1, steps, [before, best.0]))
 }
 
 #[cfg(test)]

@@ -81,13 +81,18 @@ pub fn save_model(dir: &Path, regressor: &Regressor, card: &ModelCard) -> Result
     write_atomically(&card_path, &json)
 }
 
-/// Reads a model directory (or a `model.json` path).
-pub fn load_model(path: &Path) -> Result<LoadedModel, ModelFileError> {
-    let dir = if path.file_name().is_some_and(|n| n == CARD_FILE) {
+/// The model directory a path names: the path itself, or the folder of a `model.json`.
+pub fn model_dir(path: &Path) -> PathBuf {
+    if path.file_name().is_some_and(|n| n == CARD_FILE) {
         path.parent().map(Path::to_path_buf).unwrap_or_default()
     } else {
         path.to_path_buf()
-    };
+    }
+}
+
+/// Reads a model directory (or a `model.json` path).
+pub fn load_model(path: &Path) -> Result<LoadedModel, ModelFileError> {
+    let dir = model_dir(path);
     let card_path = dir.join(CARD_FILE);
     let text = std::fs::read_to_string(&card_path).map_err(io_err(&card_path))?;
     let card: ModelCard = serde_json::from_str(&text).map_err(|e| content(&card_path, e))?;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use crate::{Context, bail};
 use stretchcap_learn::calibrate::{fit_input_affine, rest_scaling};
 use stretchcap_learn::{CalibrationMethod, CalibrationRecord};
-use stretchcap_models::{CARD_FILE, load_model, save_model};
+use stretchcap_models::{CARD_FILE, load_model, model_dir, save_model};
 use stretchcap_stages::training_data::{load_rest_take, load_training_set};
 
 /// Labeled rounds a calibration from mocap needs at the least (2.5 s of the prototype's
@@ -53,14 +53,6 @@ pub struct Calibrated {
     pub dir: PathBuf,
     /// What the card now records of this calibration.
     pub record: CalibrationRecord,
-}
-
-fn model_dir(path: &Path) -> PathBuf {
-    if path.file_name().is_some_and(|n| n == CARD_FILE) {
-        path.parent().map(Path::to_path_buf).unwrap_or_default()
-    } else {
-        path.to_path_buf()
-    }
 }
 
 /// Refuses an output that is the input model or a folder holding something other than a
