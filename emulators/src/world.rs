@@ -24,6 +24,16 @@ pub enum WorldError {
         /// The value given.
         value: f64,
     },
+    /// Rest pauses that do not fit (`--rest-pauses`).
+    #[error(
+        "--rest-pauses {every_s},{hold_s}: a pause must hold a positive time, shorter than the time between pauses"
+    )]
+    RestPauses {
+        /// Time between the pauses' starts, s.
+        every_s: f64,
+        /// How long each holds, s.
+        hold_s: f64,
+    },
     /// The scenario does not fit its layout.
     #[error(transparent)]
     Scenario(#[from] stretchcap_sim::ScenarioError),
@@ -64,6 +74,10 @@ pub struct WorldSpec {
     /// rest calibration (`calibrate --rest`) reads.
     #[cfg_attr(feature = "clap", arg(long))]
     pub still: bool,
+    /// The subject comes back to the rest pose every `EVERY` seconds and holds it for `HOLD`
+    /// seconds, `EVERY,HOLD` (a long session's breaks; what drift tracking follows).
+    #[cfg_attr(feature = "clap", arg(long, value_parser = pair))]
+    pub rest_pauses: Option<[f64; 2]>,
     /// Probability that a serial byte is corrupted.
     #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.0))]
     pub corrupt: f64,
@@ -130,6 +144,7 @@ impl WorldSpec {
             shift: None,
             donning: 0,
             still: false,
+            rest_pauses: None,
             corrupt: 0.0,
             drop: 0.0,
             reset_at: Vec::new(),
@@ -175,6 +190,12 @@ impl WorldSpec {
         }
         if self.still {
             spec.motion.hold_rest = true;
+        }
+        if let Some([every_s, hold_s]) = self.rest_pauses {
+            if !(every_s > hold_s && hold_s > 0.0 && every_s.is_finite()) {
+                return Err(WorldError::RestPauses { every_s, hold_s });
+            }
+            spec.motion.rest_pauses = Some(stretchcap_sim::scenario::spec::RestPauses { every_s, hold_s });
         }
         if let Some(s) = self.shift {
             spec.placement.shift_mm[0] = s;

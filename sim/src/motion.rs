@@ -3,6 +3,9 @@
 
 use rand::Rng;
 
+/// The shortest time a signal takes to ease into a pause at rest and out of it, s.
+pub const PAUSE_EASE_S: f64 = 1.0;
+
 /// A smooth random signal: keyframes at random intervals with values drawn uniformly from a
 /// range, joined by smoothstep easing (zero velocity at each keyframe, like a limb that
 /// moves, slows and turns back). Values stay inside the range.
@@ -48,6 +51,19 @@ impl SmoothSignal {
         }
     }
 
+    /// The same signal held at `rest` through each of `pauses` (`[start, end]`, s): keyframes
+    /// at `rest` at both ends of a pause, and none within [`PAUSE_EASE_S`] of it, so the
+    /// motion eases into the pause and out of it over at least that long.
+    pub fn paused(mut self, pauses: &[[f64; 2]], rest: f64) -> SmoothSignal {
+        if pauses.is_empty() {
+            return self;
+        }
+        self.keys.retain(|k| !pauses.iter().any(|p| k.0 > p[0] - PAUSE_EASE_S && k.0 < p[1] + PAUSE_EASE_S));
+        self.keys.extend(pauses.iter().flat_map(|p| [(p[0], rest), (p[1], rest)]));
+        self.keys.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self
+    }
+
     /// Where the signal is at `t_s` within the span of its keyframes, 0 to 1 (0 when flat).
     pub fn fraction(&self, t_s: f64) -> f64 {
         let (lo, hi) = self.keys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), k| (l.min(k.1), h.max(k.1)));
@@ -60,6 +76,28 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_paused_signal_holds_rest_through_each_pause_and_eases_in_and_out() {
+        let s = SmoothSignal::new(&mut ChaCha8Rng::seed_from_u64(9), 60.0, 2.0, 0.0, 1.0, 0.0);
+        let p = s.clone().paused(&[[10.0, 13.0], [40.0, 42.5]], 0.0);
+        for k in 0..=30 {
+            assert_eq!(p.value(10.0 + 0.1 * k as f64), 0.0);
+        }
+        assert_eq!(p.value(41.0), 0.0);
+        // Outside a pause and its easing it is the signal as drawn.
+        for t in [2.0, 5.5, 20.0, 33.3, 50.0] {
+            assert_eq!(p.value(t), s.value(t), "at {t} s");
+        }
+        // It eases: no faster than 1.5·(range)/PAUSE_EASE_S.
+        let mut prev = p.value(0.0);
+        for k in 1..60_000 {
+            let v = p.value(k as f64 * 1e-3);
+            assert!((v - prev).abs() <= 1e-3 * 1.5 / PAUSE_EASE_S + 1e-12, "jump at {k}");
+            prev = v;
+        }
+        assert_eq!(s.clone().paused(&[], 0.0), s);
+    }
 
     #[test]
     fn stays_in_range_is_continuous_and_reproducible() {

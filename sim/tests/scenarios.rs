@@ -226,6 +226,27 @@ fn a_take_held_at_rest_keeps_every_driving_value_at_rest() {
     }
 }
 
+/// With rest pauses, every limb scenario's driving values are at rest through each pause
+/// and move between them.
+#[test]
+fn rest_pauses_hold_every_driving_value_at_rest_and_the_take_moves_between_them() {
+    use stretchcap_sim::scenario::spec::RestPauses;
+    for name in ["balloon", "elbow", "wrist", "forearm", "biceps"] {
+        let (mut spec, layout, mesh) = common::load(name);
+        spec.motion.rest_pauses = Some(RestPauses { every_s: 20.0, hold_s: 4.0 });
+        let s = stretchcap_sim::Scenario::new(spec, &layout, mesh, 9, 60.0).unwrap();
+        let rest = s.pose(0.0).drive;
+        for start in [20.0, 40.0] {
+            for k in 0..=40 {
+                let t = start + k as f64 * 0.1;
+                assert_eq!(s.pose(t).drive, rest, "{name} moved at {t} s, in a pause");
+            }
+        }
+        let moved = (0..200).filter(|k| s.pose(24.5 + *k as f64 * 0.075).drive != rest).count();
+        assert!(moved > 150, "{name} stayed at rest between the pauses ({moved} of 200 instants moved)");
+    }
+}
+
 /// A marker's centre sits its height out along the surface's normal: straight up on the
 /// table, radially out on a limb, and along the deformed normal when the sheet bends.
 #[test]

@@ -27,12 +27,22 @@ pub struct TakeSpec {
     pub fill: bool,
     /// The subject holds the rest pose all take.
     pub still: bool,
+    /// The subject comes back to rest every `[0]` s and holds it `[1]` s.
+    pub rest_pauses: Option<[f64; 2]>,
 }
 
 impl TakeSpec {
     /// Take `seed` of `scenario`, `duration_s` long, of the written donning, filled.
     pub fn new(scenario: &str, seed: u64, duration_s: f64) -> TakeSpec {
-        TakeSpec { scenario: scenario.to_string(), seed, duration_s, donning: 0, fill: true, still: false }
+        TakeSpec {
+            scenario: scenario.to_string(),
+            seed,
+            duration_s,
+            donning: 0,
+            fill: true,
+            still: false,
+            rest_pauses: None,
+        }
     }
 }
 
@@ -57,6 +67,7 @@ pub fn prepare_session(take: &TakeSpec, dir: &Path, fresh: bool, observer: &dyn 
         duration: Some(take.duration_s),
         donning: take.donning,
         still: take.still,
+        rest_pauses: take.rest_pauses,
         ..WorldSpec::shipped(scenario)
     };
     if !fresh && is_prepared(dir, &world.build()?.config_json(), take.fill) {

@@ -159,6 +159,13 @@ impl Joint {
         }
     }
 
+    /// The joint held at its rest through `pauses` (see [`SmoothSignal::paused`]).
+    fn paused(mut self, pauses: &[[f64; 2]]) -> Joint {
+        let rest = 0.0_f64.clamp(self.range[0].min(self.range[1]), self.range[0].max(self.range[1]));
+        self.flexion = self.flexion.paused(pauses, rest);
+        self
+    }
+
     /// The bend at flexion `f` (degrees) and the fold's height then.
     fn bend(&self, f: f64) -> (Bend, f64) {
         self.bend_toward(f, 0.0)
@@ -197,11 +204,13 @@ impl Deformation {
     ) -> Self {
         let every = motion.mean_interval_s;
         let hold = motion.hold_rest;
+        let pauses = motion.rest_pauses.map(|p| p.schedule(duration_s)).unwrap_or_default();
+        let pauses = pauses.as_slice();
         // Held at rest, a signal is drawn as ever (the take's other draws stay the same)
-        // with its range shut to the rest value.
+        // with its range shut to the rest value. Every signal starts at its rest.
         let signal = |rng: &mut R, full: [f64; 2], start: f64| {
             let (lo, hi) = if hold { (start, start) } else { scaled(full, motion.range) };
-            SmoothSignal::new(rng, duration_s, every, lo, hi, start)
+            SmoothSignal::new(rng, duration_s, every, lo, hi, start).paused(pauses, start)
         };
         let radius = extent.radius.unwrap_or(40.0);
         match *spec {
@@ -219,7 +228,8 @@ impl Deformation {
                 Deformation::Bend {
                     flexion: signal(rng, flexion_deg, rest(flexion_deg)),
                     deviation: signal(rng, deviation_deg, rest(deviation_deg)),
-                    swell: SmoothSignal::new(rng, duration_s, every * 1.5, 0.0, if hold { 0.0 } else { swell }, 0.0),
+                    swell: SmoothSignal::new(rng, duration_s, every * 1.5, 0.0, if hold { 0.0 } else { swell }, 0.0)
+                        .paused(pauses, 0.0),
                     region: region_mm,
                     center: center_mm,
                     hinge: hinge_mm,
@@ -231,7 +241,7 @@ impl Deformation {
                 let angle = signal(rng, [-max_deg, max_deg], 0.0);
                 let wrist = wrist.as_ref().map(|w: &WristSpec| {
                     let shape = [w.region_mm, w.center_mm, w.hinge_mm, w.fold_mm];
-                    Joint::new(rng, duration_s, every * 1.3, w.flexion_deg, shape, 0.0, hold)
+                    Joint::new(rng, duration_s, every * 1.3, w.flexion_deg, shape, 0.0, hold).paused(pauses)
                 });
                 Deformation::Twist { angle, max_deg, ellipticity, wrist }
             }
@@ -242,7 +252,7 @@ impl Deformation {
                 max: max_mm,
                 elbow: elbow.as_ref().map(|e: &ElbowSpec| {
                     let shape = [e.region_mm, e.center_mm, e.hinge_mm, e.fold_mm];
-                    Joint::new(rng, duration_s, every * 1.3, e.flexion_deg, shape, e.follow, hold)
+                    Joint::new(rng, duration_s, every * 1.3, e.flexion_deg, shape, e.follow, hold).paused(pauses)
                 }),
             },
             DeformationSpec::Poke { max_depth_mm, radius_mm } => {
@@ -257,7 +267,9 @@ impl Deformation {
                     let length = every * rng.random_range(0.4..1.0);
                     let center = [rng.random_range(x0..=x1), rng.random_range(y0..=y1)];
                     let depth = if hi > lo { rng.random_range(lo..=hi) } else { lo };
-                    events.push(PokeEvent { start: t, end: t + length, center, depth });
+                    if !pauses.iter().any(|p| t < p[1] && t + length > p[0]) {
+                        events.push(PokeEvent { start: t, end: t + length, center, depth });
+                    }
                     t += length + every * rng.random_range(0.1..0.6);
                 }
                 Deformation::Poke { events, radius: radius_mm }

@@ -205,11 +205,36 @@ pub struct MotionSpec {
     /// (a calibration's "hold still"); the limb's sway and the tissue still move.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub hold_rest: bool,
+    /// The subject comes back to the rest pose now and then and holds it (a long session's
+    /// breaks between exercises); `None`: never on purpose.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rest_pauses: Option<RestPauses>,
 }
 
 impl Default for MotionSpec {
     fn default() -> Self {
-        MotionSpec { mean_interval_s: 2.0, range: [0.0, 1.0], hold_rest: false }
+        MotionSpec { mean_interval_s: 2.0, range: [0.0, 1.0], hold_rest: false, rest_pauses: None }
+    }
+}
+
+/// Pauses at the rest pose during a take.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestPauses {
+    /// Time from the take's start to the first pause, and between pauses' starts, s.
+    pub every_s: f64,
+    /// How long each pause holds the rest pose, s.
+    pub hold_s: f64,
+}
+
+impl RestPauses {
+    /// The pauses of a take of `duration_s`, `[start, end]` each, s (none for a schedule
+    /// that is not positive).
+    pub fn schedule(&self, duration_s: f64) -> Vec<[f64; 2]> {
+        if !(self.every_s > 0.0 && self.hold_s > 0.0 && self.every_s.is_finite()) {
+            return vec![];
+        }
+        (1..).map(|k| k as f64 * self.every_s).take_while(|&t| t < duration_s).map(|t| [t, t + self.hold_s]).collect()
     }
 }
 
