@@ -589,3 +589,49 @@ fn schemathesis_finds_no_failure_in_the_control_api() {
     eprintln!("{summary}");
     assert!(o.status.success(), "schemathesis found failures:\n{out}\n{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// "Hold still, re-zero" through `serve`: with a model configured and the emulated subject at
+/// rest, `ctl rezero` answers with the gains of every cell, near 1 on the sheet and donning
+/// the model was trained on; the session records the request and the new gains.
+#[test]
+fn serve_rezeroes_the_live_reconstruction_on_request_and_records_it() {
+    use stretchcap_schemas::streams::{BaselineCorrection, EventKind, PipelineEvent};
+    let _turn = one_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let train = dir.path().join("train");
+    let t = train.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(EXE).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&["simulate", "--scenario", "wrist", "--duration", "40", "--no-c3d", "--quiet", "--out", t]);
+    run(&["label", t, "--quiet"]);
+    let model = dir.path().join("model");
+    run(&["train", t, "--model", "linear", "--out", model.to_str().unwrap(), "--quiet"]);
+    let config = lab_config(dir.path(), free_port(), free_port());
+    let mut text = std::fs::read_to_string(&config).unwrap();
+    text.push_str(&format!("still = true\n\n[serve]\nmodel = {:?}\n", model.display().to_string()));
+    std::fs::write(&config, text).unwrap();
+    let (_service, url) = serve(&config, "127.0.0.1:0", None);
+    wait_for_sources(&url);
+    let started: serde_json::Value = serde_json::from_str(&ctl(&url, &["start", "--json"])).unwrap();
+    let id = started["id"].as_str().unwrap().to_string();
+    std::thread::sleep(Duration::from_secs(2));
+    let r: serde_json::Value = serde_json::from_str(&ctl(&url, &["rezero", &id, "--json"])).unwrap();
+    assert_eq!(r["session"], id.as_str(), "{r}");
+    assert!(r["rounds"].as_u64().unwrap() >= 8, "{r}");
+    let gains: Vec<f64> = r["gains"].as_array().unwrap().iter().map(|g| g.as_f64().unwrap()).collect();
+    assert_eq!(gains.len(), 92);
+    assert!(gains.iter().all(|g| (0.9..1.1).contains(g)), "gains {:?}", (r["gain_min"].clone(), r["gain_max"].clone()));
+    ctl(&url, &["stop", &id]);
+    let out = dir.path().join("sessions").join(&id);
+    let rows = StreamReader::<BaselineCorrection>::open(&out).unwrap().read_all().unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert_eq!(rows[0].trigger, "rezero");
+    // The same gains (JSON's decimal text rounds the last bit).
+    assert!(rows[0].gains.iter().zip(&gains).all(|(a, b)| (a - b).abs() < 1e-12), "{:?}", rows[0].gains);
+    let events = StreamReader::<PipelineEvent>::open(&out).unwrap().read_all().unwrap();
+    let asked: Vec<&str> = events.iter().filter(|e| e.kind == EventKind::Request).map(|e| e.detail.as_str()).collect();
+    assert_eq!(asked.len(), 2, "{asked:?}");
+    assert!(asked[0].contains("asked by api") && asked[1].contains("done from"), "{asked:?}");
+}

@@ -25,6 +25,16 @@ fn get(addr: &str, path: &str) -> String {
     text.split_once("\r\n\r\n").map(|(_, b)| b.to_string()).unwrap_or_default()
 }
 
+/// `POST path` (no body) on `addr`; the status line and the body.
+fn post(addr: &str, path: &str) -> (String, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    write!(s, "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: 0\r\nConnection: close\r\n\r\n").unwrap();
+    let mut text = String::new();
+    s.read_to_string(&mut text).unwrap();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or_default();
+    (head.lines().next().unwrap_or_default().to_string(), body.to_string())
+}
+
 fn chromium() -> Command {
     let mut c = Command::new("chromium");
     c.args(["--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
@@ -64,6 +74,10 @@ fn the_viewer_page_receives_frames_and_draws_the_mesh() {
     let scene: serde_json::Value = serde_json::from_str(&get(&addr, "/api/scene")).unwrap();
     assert_eq!(scene["mode"], "replay");
     assert_eq!(scene["cells"], 92);
+    // The page's `z` ("hold still, re-zero") asks the server, which refuses it in a replay:
+    // the rounds are the recording's.
+    let (status, body) = post(&addr, "/api/rezero");
+    assert!(status.contains(" 409 ") && body.contains("live session"), "{status}: {body}");
 
     // With a debugging port, headless Chromium keeps the page open until it is killed.
     let mut page = chromium()

@@ -98,11 +98,25 @@ pub struct CalibrationRecord {
     pub rows: usize,
     /// The held-out rows' RMS coordinate error before and after, mm (mocap only).
     pub held_out_rms_mm: Option<[f64; 2]>,
+    /// The rest reading measured, pF per cell (rest only): what the model now expects at rest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rest_cells_pf: Option<Vec<f64>>,
     /// The stretchcap version that calibrated.
     pub software_version: String,
 }
 
 impl ModelCard {
+    /// The rest reading the model expects, pF per cell: the last rest calibration's, or the
+    /// training baseline when none came after it; `None` without a baseline, or after a
+    /// mocap calibration (its per-cell correction has no single rest reading).
+    pub fn expected_rest_pf(&self) -> Option<Vec<f64>> {
+        match self.calibrations.last() {
+            None => self.rest_cells_pf.clone(),
+            Some(c) if c.method == CalibrationMethod::RestBaseline => c.rest_cells_pf.clone(),
+            Some(_) => None,
+        }
+    }
+
     /// Refuses a sensor other than the one trained for, naming what differs.
     pub fn check_sensor(&self, sensor: &SensorIdentity) -> Result<()> {
         let mine = &self.sensor;

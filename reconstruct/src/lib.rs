@@ -7,11 +7,15 @@
 //! of the markers' biharmonic coordinates ([`SubspaceArap`], Wang et al. 2015, the paper's
 //! choice). The handle set never changes, so its KKT system is factored once at set-up;
 //! each frame starts from the previous frame's transforms, so a few local–global steps
-//! suffice. No clock and no I/O here: the stage times the two steps.
+//! suffice. Each cell's baseline is kept matched to the model ([`baseline`]): re-zeroed on
+//! request, and followed through rest moments against drift. No clock and no I/O here: the
+//! stage times the two steps.
 
+pub mod baseline;
 mod error;
 mod reconstructor;
 
+pub use baseline::{BaselineChange, BaselineParams, BaselineTracker, BaselineTrigger, BaselineUpdate, RezeroError};
 pub use error::ReconstructError;
 pub use reconstructor::{ReconstructParams, Reconstructor};
 

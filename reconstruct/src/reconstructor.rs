@@ -8,6 +8,7 @@ use stretchcap_deform::subspace::{HandleTarget, SubspaceArap, SubspaceParams};
 use stretchcap_learn::Regressor;
 
 use crate::ReconstructError;
+use crate::baseline::{BaselineChange, BaselineParams, BaselineTracker, RezeroError};
 
 /// How the dense mesh is made from the markers.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +36,7 @@ pub struct Reconstructor {
     params: ReconstructParams,
     vertices: usize,
     previous: Option<Mat<f64>>,
+    baseline: BaselineTracker,
 }
 
 impl Reconstructor {
@@ -65,7 +67,49 @@ impl Reconstructor {
                 ..SubspaceParams::default()
             },
         )?;
-        Ok(Reconstructor { regressor, model, params, vertices: mesh.len(), previous: None })
+        let baseline = BaselineTracker::new(regressor.n_inputs(), BaselineParams::default(), None, None);
+        Ok(Reconstructor { regressor, model, params, vertices: mesh.len(), previous: None, baseline })
+    }
+
+    /// Keeps the cells' baselines with `params`: `expected_rest_pf` is the rest reading the
+    /// model expects (its card's), from which it also learns the rest prediction that drift
+    /// tracking compares rounds with.
+    pub fn keep_baseline(
+        &mut self,
+        params: BaselineParams,
+        expected_rest_pf: Option<Vec<f64>>,
+    ) -> Result<(), ReconstructError> {
+        let rest_markers = match &expected_rest_pf {
+            Some(r) => Some(self.predict(r)?),
+            None => None,
+        };
+        self.baseline = BaselineTracker::new(self.cells(), params, expected_rest_pf, rest_markers);
+        Ok(())
+    }
+
+    /// The baseline correction in force.
+    pub fn baseline(&self) -> &BaselineTracker {
+        &self.baseline
+    }
+
+    /// Asks for a re-zero over the next rounds (see [`BaselineTracker::request_rezero`]).
+    pub fn request_rezero(&mut self) -> Result<(), RezeroError> {
+        self.baseline.request_rezero()
+    }
+
+    /// One round's markers (as [`Reconstructor::predict`]) from its readings corrected by
+    /// the baseline in force; the round then goes to the baseline's tracking, whose change
+    /// (if any) comes back beside the markers.
+    pub fn predict_round(
+        &mut self,
+        host_time_ns: u64,
+        cells_pf: &[f64],
+    ) -> Result<(Vec<[f64; 3]>, Option<BaselineChange>), ReconstructError> {
+        let mut corrected = cells_pf.to_vec();
+        self.baseline.correct(&mut corrected);
+        let markers = self.predict(&corrected)?;
+        let change = self.baseline.observe(host_time_ns, cells_pf, &markers);
+        Ok((markers, change))
     }
 
     /// Cells the model reads per round.

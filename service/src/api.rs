@@ -220,6 +220,50 @@ async fn stop(State(s): State<ApiState>, Path(id): Path<String>) -> Result<Json<
     Ok(Json(s.service.stop_session(Some(&id), "stopped through the API").await?))
 }
 
+/// A re-zero's result: the gains every cell's reading is multiplied by from now on.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+struct Rezeroed {
+    /// The session.
+    session: String,
+    /// The round after which the gains apply.
+    round_seq: u64,
+    /// Rounds the rest reading is the median of.
+    rounds: u32,
+    /// The window's length, s.
+    window_s: f64,
+    /// The smallest gain.
+    gain_min: f64,
+    /// The largest gain.
+    gain_max: f64,
+    /// Every cell's gain, in the layout's cell order.
+    gains: Vec<f64>,
+}
+
+/// Re-zero the live reconstruction ("hold still"): the next `[serve] rezero_s` seconds of
+/// rounds become each cell's rest reading, matched to the rest the model expects. Answers
+/// when they are in; recorded in the session as a `request` event and a
+/// `baseline_corrections` row.
+#[utoipa::path(post, path = "/sessions/{id}/rezero", params(SessionId), responses(
+    (status = 200, description = "Re-zeroed.", body = Rezeroed),
+    (status = 401, description = "No or a wrong bearer token.", body = ErrorBody),
+    (status = 404, description = "No such session.", body = ErrorBody),
+    (status = 409, description = "Not being recorded, no live reconstructor, or the sensor moved during the re-zero.", body = ErrorBody),
+    (status = 504, description = "No rounds came.", body = ErrorBody),
+))]
+async fn rezero(State(s): State<ApiState>, Path(id): Path<String>) -> Result<Json<Rezeroed>, ApiError> {
+    let id = resolve(&s, id).await?;
+    let row = s.service.rezero(&id).await?;
+    Ok(Json(Rezeroed {
+        session: id,
+        round_seq: row.round_seq,
+        rounds: row.rounds,
+        window_s: row.window_end_ns.saturating_sub(row.window_start_ns) as f64 * 1e-9,
+        gain_min: row.gain_min,
+        gain_max: row.gain_max,
+        gains: row.gains,
+    }))
+}
+
 /// Change a session's annotations: every field given replaces the old one (null or absent:
 /// left as it is).
 #[utoipa::path(patch, path = "/sessions/{id}/annotations", params(SessionId), request_body = Annotations, responses(
@@ -330,6 +374,7 @@ fn documented() -> OpenApiRouter<ApiState> {
         .routes(routes!(list, start))
         .routes(routes!(one))
         .routes(routes!(stop))
+        .routes(routes!(rezero))
         .routes(routes!(annotate))
 }
 

@@ -73,6 +73,7 @@ async fn every_documented_route_is_served() {
         ("get", "/sessions/{id}"),
         ("patch", "/sessions/{id}/annotations"),
         ("post", "/sessions"),
+        ("post", "/sessions/{id}/rezero"),
         ("post", "/sessions/{id}/stop"),
     ];
     let expected: Vec<(String, String)> = expected.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();

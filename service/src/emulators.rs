@@ -49,6 +49,8 @@ pub fn plan(config: &SessionConfig, e: &EmulatorsConfig) -> Result<EmulatorPlan,
         udp_loss: f.udp_loss,
         udp_duplicate: f.udp_duplicate,
         udp_reorder: f.udp_reorder,
+        still: e.still,
+        rest_pauses: e.rest_pauses,
         ..WorldSpec::shipped(&e.scenario)
     };
     // Built now, so that a bad scenario fails the service's start instead of every run.

@@ -21,8 +21,10 @@ use stretchcap_stages::synchronizer::WarmClocks;
 use stretchcap_viewer::{ViewerServer, attach_viewer};
 
 use crate::annotations::{Annotations, read_annotations, write_annotations};
+use stretchcap_schemas::streams::BaselineCorrection;
 use stretchcap_stages::lab::{LabLayout, live_graph};
 use stretchcap_stages::reconstruction_model::load_reconstruction;
+use stretchcap_stages::reconstructor::{BaselineParams, RezeroFailed, RezeroHandle};
 
 /// Why the service did not do what it was asked, as the API reports it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -127,6 +129,8 @@ pub struct LiveSession {
     pub registry: StageRegistry,
     /// Its mailboxes.
     pub depths: QueueDepths,
+    /// Its reconstructor's re-zero, when a model is configured.
+    pub rezero: Option<RezeroHandle>,
 }
 
 /// The running service.
@@ -326,6 +330,12 @@ impl Service {
         if let Some(model) = &self.config.serve.model {
             let mut loaded = load_reconstruction(model, &self.layout.layout, true)
                 .map_err(|e| Refusal::internal(format!("[serve] model: {e}")))?;
+            let serve = &self.config.serve;
+            loaded.reconstruction.model.baseline = BaselineParams {
+                track_drift: serve.track_drift,
+                window_s: serve.rezero_s,
+                ..BaselineParams::default()
+            };
             if let Some(addr) = &self.config.serve.view {
                 let addr = addr.parse().map_err(Refusal::internal)?;
                 let name = &self.layout.layout.name;
@@ -365,6 +375,7 @@ impl Service {
             let _ = session.close(serde_json::json!({ "stopped_because": format!("start failed: {e}") }));
             return Err(Refusal::internal(e));
         }
+        let rezero = spec.reconstruction.as_ref().map(|r| r.rezero.clone());
         let graph = AcquisitionGraph::spawn(spawner, &session, spec).await;
         let inputs = SessionInputs {
             serial: graph.serial_input(),
@@ -387,12 +398,36 @@ impl Service {
             meters: graph.spawner().events().meters().clone(),
             registry: graph.spawner().registry().clone(),
             depths: graph.spawner().queue_depths(),
+            rezero,
         });
         self.meters().add("service.sessions_started", 1);
         tracing::info!(session = %id, "recording");
         *current = Some(Running { id: id.clone(), session, graph, viewer });
         drop(current);
         self.session_info(&id)
+    }
+
+    /// Re-zeroes the baselines of the session being recorded (`id` must be it) over its
+    /// next rounds, while the user holds the rest pose; answers when they are in.
+    pub async fn rezero(&self, id: &str) -> Result<BaselineCorrection, Refusal> {
+        let live = self.live();
+        let Some(live) = live.filter(|l| l.id == id) else {
+            let msg = format!("session {id} is not being recorded");
+            return Err(Refusal::new(if self.session_dir(id).is_some() { 409 } else { 404 }, msg));
+        };
+        let Some(handle) = live.rezero else {
+            return Err(Refusal::new(409, format!("session {id} has no live reconstructor: set [serve] model")));
+        };
+        let wait = std::time::Duration::from_secs_f64(self.config.serve.rezero_s + 5.0);
+        match tokio::time::timeout(wait, handle.rezero("api")).await {
+            Ok(Ok(row)) => Ok(row),
+            Ok(Err(e @ (RezeroFailed::Rezero(_) | RezeroFailed::NotRunning))) => Err(Refusal::new(409, e.to_string())),
+            Ok(Err(e)) => Err(Refusal::internal(e)),
+            Err(_) => Err(Refusal::new(
+                504,
+                format!("re-zero: no rounds came in {:.0} s (is the board streaming?)", wait.as_secs_f64()),
+            )),
+        }
     }
 
     /// Stops the session being recorded (`id`, if given, must be it): drains its graph and

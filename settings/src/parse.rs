@@ -125,6 +125,9 @@ fn validate(config: &SessionConfig, file: &Path) -> Result<(), ConfigError> {
             return Err(value(key, "must be at least 1 ms".into()));
         }
     }
+    if !(0.5..=60.0).contains(&config.serve.rezero_s) {
+        return Err(value("serve.rezero_s", format!("{} s: use 0.5 to 60", config.serve.rezero_s)));
+    }
     if config.serve.http_max_connections == 0 {
         return Err(value("serve.http_max_connections", "must be at least 1".into()));
     }

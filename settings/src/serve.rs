@@ -27,6 +27,12 @@ pub struct ServeConfig {
     pub model: Option<PathBuf>,
     /// Serve the browser viewer here while a model is configured.
     pub view: Option<String>,
+    /// Follow each cell's baseline drift through the moments the live prediction holds
+    /// the rest pose (`baseline_corrections`); re-zero on request works either way.
+    pub track_drift: bool,
+    /// Seconds of rounds a re-zero (`POST /sessions/{id}/rezero`, the viewer's `z`) and
+    /// a rest moment of drift tracking average.
+    pub rezero_s: f64,
     /// Time a client has to send a request's headers, ms (also the keep-alive idle
     /// timeout): slow and idle connections are closed after it.
     pub http_header_timeout_ms: u64,
@@ -46,6 +52,8 @@ impl Default for ServeConfig {
             disk_ballast_mb: 16,
             model: None,
             view: None,
+            track_drift: false,
+            rezero_s: 2.0,
             http_header_timeout_ms: 10_000,
             http_request_timeout_ms: 30_000,
             http_max_connections: 512,
@@ -82,6 +90,13 @@ pub struct EmulatorsConfig {
     /// Faults of the emulated devices, as probabilities per serial byte or NatNet packet.
     #[serde(default)]
     pub faults: EmulatorFaults,
+    /// The emulated subject holds the rest pose all the time (`simulate --still`).
+    #[serde(default)]
+    pub still: bool,
+    /// The emulated subject comes back to rest every `[0]` s of a run and holds it `[1]` s
+    /// (`simulate --rest-pauses`).
+    #[serde(default)]
+    pub rest_pauses: Option<[f64; 2]>,
 }
 
 /// `[emulators.faults]`: the same faults as `stretchcap simulate`'s switches.

@@ -10,8 +10,8 @@ use stretchcap_label::online::OnlineParams;
 use stretchcap_label::{Corrections, LabelParams, MarkerModel};
 use stretchcap_protocol::natnet::{self, NatNetVersion};
 use stretchcap_schemas::streams::{
-    BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame, ModelPrediction, RawDatagram,
-    RawSerialChunk, ReconstructedMesh, ReconstructionLatency, SyncedFrame,
+    BaselineCorrection, BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame,
+    ModelPrediction, RawDatagram, RawSerialChunk, ReconstructedMesh, ReconstructionLatency, SyncedFrame,
 };
 use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
 use stretchcap_sensor::{Layout, Readout};
@@ -20,7 +20,9 @@ use stretchcap_sessions::Session;
 use crate::board::{BoardOutputs, BoardStage, BoardStageArgs, PortEvent, SerialBytes};
 use crate::labeler::{LabelerArgs, LabelerOutputs, LabelerStage};
 use crate::mocap::{Datagram, MocapOutputs, MocapStage, MocapStageArgs, ServerAnnounced};
-use crate::reconstructor::{ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage};
+use crate::reconstructor::{
+    ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage, RezeroHandle,
+};
 use crate::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WAIT_FOR_THE_END, WarmClocks};
 use stretchcap_actors::{Edge, Rows, Spawner};
 
@@ -67,6 +69,8 @@ pub struct LiveReconstruction {
     pub cell_watchers: Vec<Edge<Rows<CellFrame>>>,
     /// Further receivers of the online labeler's rounds (with mocap), e.g. a viewer.
     pub labeled_watchers: Vec<Edge<Rows<LabeledFrame>>>,
+    /// Where re-zero requests reach the reconstructor once the graph runs.
+    pub rezero: RezeroHandle,
 }
 
 /// The online labeler of a live graph.
@@ -206,21 +210,26 @@ impl AcquisitionGraph {
                 let predictions = spawner.recorder::<ModelPrediction>(session).await;
                 let meshes = spawner.recorder::<ReconstructedMesh>(session).await;
                 let latency = spawner.recorder::<ReconstructionLatency>(session).await;
+                let corrections = spawner.recorder::<BaselineCorrection>(session).await;
                 let mut out = ReconstructorOutputs {
                     predictions: vec![spawner.edge("reconstructor->model_predictions", "recorder", &predictions)],
                     meshes: vec![spawner.edge("reconstructor->reconstructed_meshes", "recorder", &meshes)],
                     latency: vec![spawner.edge("reconstructor->reconstruction_latency", "recorder", &latency)],
+                    corrections: vec![spawner.edge("reconstructor->baseline_corrections", "recorder", &corrections)],
                 };
                 out.predictions.extend(r.watchers.predictions.iter().cloned());
                 out.meshes.extend(r.watchers.meshes.iter().cloned());
                 out.latency.extend(r.watchers.latency.iter().cloned());
+                out.corrections.extend(r.watchers.corrections.iter().cloned());
                 let args = ReconstructorArgs {
                     stage: spawner.stage_context("reconstructor"),
                     model: r.model.clone(),
                     live: r.live,
                     out,
                 };
-                Some(spawner.supervise::<ReconstructorStage>("reconstructor", args).await)
+                let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
+                r.rezero.connect(stage.clone());
+                Some(stage)
             }
             None => None,
         };

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::path::PathBuf;
 
 use stretchcap_models::{ModelFileError, load_model};
-use stretchcap_reconstruct::ReconstructParams;
+use stretchcap_reconstruct::{BaselineParams, ReconstructParams};
 use stretchcap_sensor::mesh::{MeshParams, build_mesh};
 use stretchcap_sensor::{Layout, MeshError, SensorMesh};
 
@@ -78,6 +78,9 @@ pub fn load_reconstruction(
         mesh: Arc::new(markers.mesh),
         marker_vertices: markers.marker_vertices,
         params: ReconstructParams::default(),
+        baseline: BaselineParams::default(),
+        expected_rest_pf: loaded.card.expected_rest_pf(),
+        replay_rezeros: Vec::new(),
     };
     let reconstruction = LiveReconstruction {
         model,
@@ -85,6 +88,7 @@ pub fn load_reconstruction(
         watchers: ReconstructorOutputs::default(),
         cell_watchers: Vec::new(),
         labeled_watchers: Vec::new(),
+        rezero: Default::default(),
     };
     Ok(LoadedReconstruction { reconstruction, mesh })
 }

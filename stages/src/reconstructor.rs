@@ -1,19 +1,27 @@
 //! The live reconstructor stage: every cell frame from the board → the trained model → local
 //! marker positions → the dense sensor mesh (a thin actor around
 //! [`stretchcap_reconstruct::Reconstructor`]). It records `model_predictions`,
-//! `reconstructed_meshes` and `reconstruction_latency` and sends the same rows on to
-//! whoever watches (the viewer).
+//! `reconstructed_meshes`, `reconstruction_latency` and `baseline_corrections` and sends
+//! the same rows on to whoever watches (the viewer). A [`Rezero`] asks it to re-zero the
+//! cells' baselines over the next rounds; it replies when they are in.
 
 use std::ops::ControlFlow;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
-use kameo::actor::{Actor, ActorRef, WeakActorRef};
-use kameo::error::{ActorStopReason, PanicError};
+use kameo::actor::{Actor, ActorRef, ReplyRecipient, WeakActorRef};
+use kameo::error::{ActorStopReason, PanicError, SendError};
 use kameo::message::{Context, Message};
+use kameo::reply::{DelegatedReply, ReplySender};
 use stretchcap_deform::TriMesh;
 use stretchcap_learn::Regressor;
-use stretchcap_reconstruct::{ReconstructError, ReconstructParams, Reconstructor};
-use stretchcap_schemas::streams::{CellFrame, EventKind, ModelPrediction, ReconstructedMesh, ReconstructionLatency};
+use stretchcap_reconstruct::{
+    BaselineChange, BaselineTrigger, ReconstructError, ReconstructParams, Reconstructor, RezeroError,
+};
+use stretchcap_schemas::streams::{
+    BaselineCorrection, CellFrame, EventKind, ModelPrediction, ReconstructedMesh, ReconstructionLatency,
+};
+
+pub use stretchcap_reconstruct::BaselineParams;
 
 use stretchcap_actors::heavy;
 use stretchcap_actors::{Drain, Edge, Rows, StageContext, resume_after_panic};
@@ -27,6 +35,8 @@ pub struct ReconstructorOutputs {
     pub meshes: Vec<Edge<Rows<ReconstructedMesh>>>,
     /// Timing, one row per round.
     pub latency: Vec<Edge<Rows<ReconstructionLatency>>>,
+    /// Each change of the baseline correction.
+    pub corrections: Vec<Edge<Rows<BaselineCorrection>>>,
 }
 
 /// The sensor and model a reconstructor works with (shared, read-only).
@@ -40,6 +50,14 @@ pub struct ReconstructionModel {
     pub marker_vertices: Vec<u32>,
     /// How the mesh is made from the markers.
     pub params: ReconstructParams,
+    /// How the cells' baselines are kept.
+    pub baseline: BaselineParams,
+    /// The rest reading the model expects (its card's), pF per cell: what a re-zero
+    /// matches the rest to, and where drift tracking learns the rest prediction.
+    pub expected_rest_pf: Option<Vec<f64>>,
+    /// A replay's re-zeros, as the recording made them: the host time of each one's first
+    /// round (`baseline_corrections.window_start_ns`), in order.
+    pub replay_rezeros: Vec<u64>,
 }
 
 impl std::fmt::Debug for ReconstructionModel {
@@ -49,6 +67,8 @@ impl std::fmt::Debug for ReconstructionModel {
             .field("vertices", &self.mesh.len())
             .field("markers", &self.marker_vertices.len())
             .field("params", &self.params)
+            .field("baseline", &self.baseline)
+            .field("expected_rest", &self.expected_rest_pf.is_some())
             .finish()
     }
 }
@@ -67,11 +87,67 @@ pub struct ReconstructorArgs {
     pub out: ReconstructorOutputs,
 }
 
+/// Re-zero every cell's baseline over the next rounds (the user holds the rest pose); the
+/// reply comes when the window is in.
+#[derive(Clone, Debug)]
+pub struct Rezero {
+    /// Who asked (`api`, `viewer`), for the session's event.
+    pub by: String,
+}
+
+/// Why a re-zero did not happen.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RezeroFailed {
+    /// The window's rounds did not allow it.
+    #[error("re-zero: {0}")]
+    Rezero(#[from] RezeroError),
+    /// No reconstructor runs (no model, or the session has not started it yet).
+    #[error("re-zero: no live reconstructor is running (is a model configured?)")]
+    NotRunning,
+    /// The reconstructor could not be reached or stopped before replying.
+    #[error("re-zero: the reconstructor did not answer: {0}")]
+    NoAnswer(String),
+}
+
+/// The reconstructor's answer to a [`Rezero`].
+pub type RezeroReply = Result<BaselineCorrection, RezeroFailed>;
+
+/// Where re-zero requests reach a graph's reconstructor: made with the graph's spec, set
+/// when the graph spawns it, used by the service and the viewer.
+#[derive(Clone, Default)]
+pub struct RezeroHandle(Arc<OnceLock<ReplyRecipient<Rezero, BaselineCorrection, RezeroFailed>>>);
+
+impl std::fmt::Debug for RezeroHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("RezeroHandle").field(&self.0.get().is_some()).finish()
+    }
+}
+
+impl RezeroHandle {
+    /// Connects the handle to the running reconstructor (once).
+    pub fn connect(&self, to: ActorRef<ReconstructorStage>) {
+        let _ = self.0.set(to.reply_recipient::<Rezero>());
+    }
+
+    /// Asks for a re-zero and waits for its window.
+    pub async fn rezero(&self, by: &str) -> RezeroReply {
+        let to = self.0.get().ok_or(RezeroFailed::NotRunning)?;
+        to.ask(Rezero { by: by.to_string() }).await.map_err(|e| match e {
+            SendError::HandlerError(e) => e,
+            other => RezeroFailed::NoAnswer(other.to_string()),
+        })
+    }
+}
+
 /// The live reconstructor stage.
 pub struct ReconstructorStage {
     args: ReconstructorArgs,
     reconstructor: Reconstructor,
     board_epoch: Option<u32>,
+    /// The re-zero collecting rounds: who asked, and where the answer goes (none in a replay).
+    rezero: Option<(String, Option<ReplySender<RezeroReply>>)>,
+    /// The replay's re-zeros still to come.
+    replay_rezeros: std::collections::VecDeque<u64>,
 }
 
 impl Actor for ReconstructorStage {
@@ -81,8 +157,17 @@ impl Actor for ReconstructorStage {
     async fn on_start(args: Self::Args, _: ActorRef<Self>) -> Result<Self, Self::Error> {
         args.stage.begin_epoch();
         let m = &args.model;
-        let reconstructor = Reconstructor::new(m.regressor.clone(), &m.mesh, &m.marker_vertices, m.params)?;
-        Ok(ReconstructorStage { args, reconstructor, board_epoch: None })
+        let mut reconstructor = Reconstructor::new(m.regressor.clone(), &m.mesh, &m.marker_vertices, m.params)?;
+        reconstructor.keep_baseline(m.baseline, m.expected_rest_pf.clone())?;
+        if m.baseline.track_drift && !reconstructor.baseline().tracks_drift() {
+            args.stage.emit(
+                EventKind::Error,
+                1,
+                "drift tracking is on but the model's card has no rest baseline (train it again): not tracking",
+            );
+        }
+        let replay_rezeros = m.replay_rezeros.iter().copied().collect();
+        Ok(ReconstructorStage { args, reconstructor, board_epoch: None, rezero: None, replay_rezeros })
     }
 
     async fn on_panic(
@@ -115,18 +200,26 @@ async fn fan_out<R: Clone + Send + 'static>(edges: &[Edge<Rows<R>>], rows: Vec<R
 }
 
 impl ReconstructorStage {
-    /// One round through the model and the deformation, timed on the stage's clock.
+    /// One round through the model and the deformation, timed on the stage's clock, with
+    /// the baseline correction's change if the round made one.
     fn reconstruct(
         &mut self,
         c: &CellFrame,
-    ) -> Result<(ModelPrediction, ReconstructedMesh, ReconstructionLatency), ReconstructError> {
+    ) -> Result<(ModelPrediction, ReconstructedMesh, ReconstructionLatency, Option<BaselineChange>), ReconstructError>
+    {
         let clock = self.args.stage.events().clock().clone();
         let start = clock.now().0;
         if self.board_epoch.is_some_and(|e| e != c.board_epoch) {
             self.reconstructor.reset();
         }
         self.board_epoch = Some(c.board_epoch);
-        let markers = heavy(|| self.reconstructor.predict(&c.cells_pf))?;
+        if self.replay_rezeros.front() == Some(&c.host_time_ns.0) {
+            self.replay_rezeros.pop_front();
+            if self.reconstructor.request_rezero().is_ok() {
+                self.rezero = Some(("the recording (replayed)".into(), None));
+            }
+        }
+        let (markers, change) = heavy(|| self.reconstructor.predict_round(c.host_time_ns.0, &c.cells_pf))?;
         let predicted = clock.now().0;
         let vertices = heavy(|| self.reconstructor.deform(&markers))?;
         let done = clock.now().0;
@@ -143,7 +236,88 @@ impl ReconstructorStage {
                 deform_ns: done.saturating_sub(predicted),
                 latency_ns: done.saturating_sub(from),
             },
+            change,
         ))
+    }
+
+    /// Records a change of the baseline correction made at round `c`, and answers the
+    /// re-zero it finished, if any.
+    fn baseline_changed(&mut self, c: &CellFrame, change: BaselineChange) -> Option<BaselineCorrection> {
+        let stage = &self.args.stage;
+        match change {
+            Ok(u) => {
+                let (lo, hi) =
+                    u.gains.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), g| (l.min(*g), h.max(*g)));
+                let trigger = match u.trigger {
+                    BaselineTrigger::Rezero => "rezero",
+                    BaselineTrigger::Reference => "reference",
+                    BaselineTrigger::Rest => "rest",
+                };
+                let row = BaselineCorrection {
+                    round_seq: c.round_seq,
+                    host_time_ns: c.host_time_ns,
+                    trigger: trigger.into(),
+                    window_start_ns: u.window_ns[0],
+                    window_end_ns: u.window_ns[1],
+                    rounds: u.rounds as u32,
+                    gains: u.gains,
+                    gain_min: lo,
+                    gain_max: hi,
+                };
+                if u.trigger == BaselineTrigger::Rezero {
+                    let by = self.rezero.as_ref().map_or("?", |r| r.0.as_str());
+                    stage.emit(
+                        EventKind::Request,
+                        u.rounds as u64,
+                        format!("re-zero asked by {by}: done from {} rounds; gains {lo:.4} to {hi:.4}", u.rounds),
+                    );
+                    if let Some((_, Some(reply))) = self.rezero.take() {
+                        reply.send(Ok(row.clone()));
+                    }
+                }
+                Some(row)
+            }
+            Err(e) => {
+                match self.rezero.take() {
+                    Some((by, reply)) => {
+                        stage.emit(EventKind::Request, 0, format!("re-zero asked by {by}: refused: {e}"));
+                        if let Some(reply) = reply {
+                            reply.send(Err(RezeroFailed::Rezero(e)));
+                        }
+                    }
+                    None => stage.emit(EventKind::Error, 1, format!("drift tracking at round {}: {e}", c.round_seq)),
+                }
+                None
+            }
+        }
+    }
+}
+
+impl Message<Rezero> for ReconstructorStage {
+    type Reply = DelegatedReply<RezeroReply>;
+
+    async fn handle(&mut self, msg: Rezero, ctx: &mut Context<Self, Self::Reply>) -> Self::Reply {
+        let (delegated, reply) = ctx.reply_sender();
+        match self.reconstructor.request_rezero() {
+            Ok(()) => {
+                self.args.stage.emit(
+                    EventKind::Request,
+                    0,
+                    format!(
+                        "re-zero asked by {}: collecting {} s of rounds",
+                        msg.by,
+                        self.reconstructor.baseline().params().window_s
+                    ),
+                );
+                self.rezero = Some((msg.by, reply));
+            }
+            Err(e) => {
+                if let Some(reply) = reply {
+                    reply.send(Err(RezeroFailed::Rezero(e)));
+                }
+            }
+        }
+        delegated
     }
 }
 
@@ -151,13 +325,17 @@ impl Message<Rows<CellFrame>> for ReconstructorStage {
     type Reply = ();
 
     async fn handle(&mut self, msg: Rows<CellFrame>, _: &mut Context<Self, ()>) {
-        let (mut predictions, mut meshes, mut latency) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut predictions, mut meshes, mut latency, mut corrections) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for c in &msg.0 {
             match self.reconstruct(c) {
-                Ok((p, m, l)) => {
+                Ok((p, m, l, change)) => {
                     predictions.push(p);
                     meshes.push(m);
                     latency.push(l);
+                    if let Some(change) = change {
+                        corrections.extend(self.baseline_changed(c, change));
+                    }
                 }
                 Err(e) => self.args.stage.emit(
                     EventKind::Error,
@@ -170,6 +348,7 @@ impl Message<Rows<CellFrame>> for ReconstructorStage {
         fan_out(&self.args.out.predictions, predictions).await;
         fan_out(&self.args.out.meshes, meshes).await;
         fan_out(&self.args.out.latency, latency).await;
+        fan_out(&self.args.out.corrections, corrections).await;
     }
 }
 

@@ -1,6 +1,6 @@
 //! The reconstructor stage with timed inputs on a manual clock: latency from each round's
-//! arrival, a malformed round refused as a counted error without losing the others, and a
-//! board reset starting the warm start over.
+//! arrival, a malformed round refused as a counted error without losing the others, a
+//! board reset starting the warm start over, and a re-zero asked through its handle.
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // test code
 
@@ -8,16 +8,16 @@ use std::sync::Arc;
 
 use stretchcap_actors::{Drain, ManualClock, Rows, Spawner};
 use stretchcap_learn::{Dataset, LinearRegression, Regressor};
-use stretchcap_reconstruct::ReconstructParams;
+use stretchcap_reconstruct::{BaselineParams, ReconstructParams};
 use stretchcap_schemas::streams::{
-    CellFrame, EventKind, ModelPrediction, PipelineEvent, ReconstructedMesh, ReconstructionLatency,
+    BaselineCorrection, CellFrame, EventKind, ModelPrediction, PipelineEvent, ReconstructedMesh, ReconstructionLatency,
 };
 use stretchcap_schemas::{DeviceTimeUs, HostTimeNs, WallTimeNs};
 use stretchcap_sensor::Layout;
 use stretchcap_sessions::{Anchors, Session, StreamReader};
 use stretchcap_stages::label_take::marker_model;
 use stretchcap_stages::reconstructor::{
-    ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage,
+    ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage, RezeroHandle,
 };
 
 const CELLS: usize = 92;
@@ -42,14 +42,13 @@ fn frame(epoch: u32, seq: u64, host_ms: u64, first: [f64; 3], cells: usize) -> C
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_error() {
+/// A linear model of the prototype sheet whose markers are the rest markers shifted by the
+/// first three cells (`shift`), the sheet's marker model and its rest markers.
+fn shifting_model() -> (ReconstructionModel, Vec<[f64; 3]>, stretchcap_label::MarkerModel) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sensors/prototype-92.toml");
     let layout = Layout::from_toml(&std::fs::read_to_string(&root).unwrap(), "prototype-92").unwrap();
     let markers = marker_model(&layout, None).unwrap();
     let rest: Vec<[f64; 3]> = markers.marker_vertices.iter().map(|&v| markers.mesh.vertices[v as usize]).collect();
-
-    // A linear model whose markers are the rest markers shifted by the first three cells.
     let mut set = Dataset::new(CELLS, rest.len());
     for r in 0..300u64 {
         let mut cells = vec![1.0f32; CELLS];
@@ -69,7 +68,16 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
         mesh: Arc::new(markers.mesh.clone()),
         marker_vertices: markers.marker_vertices.clone(),
         params: ReconstructParams::default(),
+        baseline: BaselineParams::default(),
+        expected_rest_pf: Some(vec![1.0; CELLS]),
+        replay_rezeros: Vec::new(),
     };
+    (model, rest, markers)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_error() {
+    let (model, rest, markers) = shifting_model();
 
     let tmp = tempfile::tempdir().unwrap();
     let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
@@ -96,6 +104,7 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
             predictions: vec![spawner.edge("r->p", "recorder", &predictions)],
             meshes: vec![spawner.edge("r->m", "recorder", &meshes)],
             latency: vec![spawner.edge("r->l", "recorder", &latency)],
+            corrections: vec![],
         },
     };
     let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
@@ -146,4 +155,80 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
     let errors: Vec<_> = events.iter().filter(|e| e.stage == "reconstructor" && e.kind == EventKind::Error).collect();
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert!(errors[0].detail.contains("round 3") && errors[0].detail.contains("91 cells"), "{}", errors[0].detail);
+}
+
+/// A re-zero asked through the handle takes the next 2 s of rounds as the rest: a sheet
+/// whose cells read 3 % high (drift) predicts the markers shifted by 0.3 mm; after the
+/// re-zero it predicts them at rest again, and the session records the request and the gains.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_recorded() {
+    let (model, rest, _) = shifting_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
+    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
+    let dir = tmp.path().join("s");
+    let session = Session::create(
+        &dir,
+        cfg.to_json(),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        stretchcap_actors::flush_policy(cfg.flush),
+    )
+    .unwrap();
+    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
+    let spawner = Spawner::new(cfg, clock.shared());
+    spawner.record_events(&session).await;
+    let predictions = spawner.recorder::<ModelPrediction>(&session).await;
+    let corrections = spawner.recorder::<BaselineCorrection>(&session).await;
+    let args = ReconstructorArgs {
+        stage: spawner.stage_context("reconstructor"),
+        model,
+        live: true,
+        out: ReconstructorOutputs {
+            predictions: vec![spawner.edge("r->p", "recorder", &predictions)],
+            corrections: vec![spawner.edge("r->c", "recorder", &corrections)],
+            ..ReconstructorOutputs::default()
+        },
+    };
+    let handle = RezeroHandle::default();
+    assert!(matches!(handle.rezero("test").await, Err(stretchcap_stages::reconstructor::RezeroFailed::NotRunning)));
+    let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
+    handle.connect(stage.clone());
+
+    // At rest, every cell 3 % high; rounds every 100 ms from 1 s on.
+    let drifted = |seq: u64| {
+        let mut f = frame(0, seq, 1000 + 100 * seq, [1.03, 1.03, 1.03], CELLS);
+        f.cells_pf.iter_mut().for_each(|c| *c = 1.03);
+        f
+    };
+    stage.tell(Rows(vec![drifted(0)])).await.unwrap();
+    let asked = tokio::spawn({
+        let handle = handle.clone();
+        async move { handle.rezero("test").await }
+    });
+    // The request reaches the stage before the next round.
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    for seq in 1..=40 {
+        stage.tell(Rows(vec![drifted(seq)])).await.unwrap();
+    }
+    stage.ask(Drain).await.unwrap();
+    let row = asked.await.unwrap().unwrap();
+    assert_eq!((row.trigger.as_str(), row.rounds), ("rezero", 21), "{row:?}");
+    assert!(row.gains.iter().all(|g| (g * 1.03 - 1.0).abs() < 1e-9), "{:?}", &row.gains[..3]);
+    spawner.shutdown().await;
+    session.close(serde_json::json!({})).unwrap();
+    drop(session);
+
+    let predictions = StreamReader::<ModelPrediction>::open(&dir).unwrap().read_all().unwrap();
+    let off = |p: &ModelPrediction| {
+        p.markers_mm.iter().zip(&rest).map(|(m, q)| (f64::from(m[0]) - q[0]).abs()).fold(0.0, f64::max)
+    };
+    assert!((off(&predictions[0]) - 0.3).abs() < 0.01, "before: {} mm", off(&predictions[0]));
+    let last = predictions.last().unwrap();
+    assert!(off(last) < 0.01, "after: {} mm at round {}", off(last), last.round_seq);
+    let recorded = StreamReader::<BaselineCorrection>::open(&dir).unwrap().read_all().unwrap();
+    assert_eq!(recorded, vec![row]);
+    let events = StreamReader::<PipelineEvent>::open(&dir).unwrap().read_all().unwrap();
+    let asks: Vec<&str> = events.iter().filter(|e| e.kind == EventKind::Request).map(|e| e.detail.as_str()).collect();
+    assert_eq!(asks.len(), 2, "{asks:?}");
+    assert!(asks[0].contains("asked by test: collecting 2 s") && asks[1].contains("done from 21 rounds"), "{asks:?}");
 }

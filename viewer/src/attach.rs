@@ -29,7 +29,8 @@ pub async fn attach_viewer(
     // The server first: an address it refuses (no token off loopback, taken, no assets)
     // fails before any stage is wired.
     let meters = spawner.events().meters().clone();
-    let server = ViewerServer::start(addr, &default_assets_dir(), scene, frames.clone(), meters, token).await?;
+    let rezero = reconstruction.live.then(|| reconstruction.rezero.clone());
+    let server = ViewerServer::start(addr, &default_assets_dir(), scene, frames.clone(), meters, token, rezero).await?;
     let stage = spawner
         .supervise::<ViewerStage>(
             "viewer",

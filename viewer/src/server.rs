@@ -10,8 +10,10 @@ use std::sync::{Arc, Mutex};
 use axum::Router;
 use axum::extract::State;
 use axum::extract::ws::{Message as WsMessage, WebSocket, WebSocketUpgrade};
+use axum::http::StatusCode;
 use axum::response::{IntoResponse, Json};
-use axum::routing::get;
+use axum::routing::{get, post};
+use stretchcap_stages::reconstructor::RezeroHandle;
 use tokio::sync::broadcast;
 use tower_http::services::{ServeDir, ServeFile};
 
@@ -64,6 +66,7 @@ struct Shared {
     report: Arc<Mutex<serde_json::Value>>,
     meters: Meters,
     token: Option<Arc<str>>,
+    rezero: Option<RezeroHandle>,
 }
 
 /// The running viewer server.
@@ -78,7 +81,8 @@ impl ViewerServer {
     /// from `assets` (`index.html`, `app.js`), three.js from `assets/node_modules/three`;
     /// page lag is counted in `meters` as `viewer.dropped`. With `token`, every request
     /// needs it (`Authorization: Bearer`, or `?token=` once, which sets a cookie); off
-    /// loopback a token is required.
+    /// loopback a token is required. `rezero` reaches a live reconstructor (`None` in a
+    /// replay, whose rounds are the recording's).
     pub async fn start(
         addr: SocketAddr,
         assets: &Path,
@@ -86,6 +90,7 @@ impl ViewerServer {
         frames: broadcast::Sender<Arc<Vec<u8>>>,
         meters: Meters,
         token: Option<Arc<str>>,
+        rezero: Option<RezeroHandle>,
     ) -> Result<ViewerServer, ViewerError> {
         if !addr.ip().is_loopback() && token.is_none() {
             return Err(ViewerError::Unprotected(addr));
@@ -99,12 +104,13 @@ impl ViewerServer {
             return Err(ViewerError::MissingPage(missing.display().to_string()));
         }
         let report = Arc::new(Mutex::new(serde_json::json!({})));
-        let shared = Shared { scene: Arc::new(scene), frames, report: report.clone(), meters, token };
+        let shared = Shared { scene: Arc::new(scene), frames, report: report.clone(), meters, token, rezero };
         let app = Router::new()
             .route_service("/", ServeFile::new(page))
             .route_service("/app.js", ServeFile::new(script))
             .route("/api/scene", get(|State(s): State<Shared>| async move { Json(s.scene.as_ref().clone()) }))
             .route("/api/report", get(get_report).post(post_report))
+            .route("/api/rezero", post(post_rezero))
             .route("/ws", get(socket))
             .nest_service("/vendor/three", ServeDir::new(three))
             .layer(axum::middleware::from_fn_with_state(shared.clone(), require_token))
@@ -131,6 +137,26 @@ impl ViewerServer {
     /// Stops serving.
     pub fn stop(self) {
         self.task.abort();
+    }
+}
+
+/// The page's re-zero: answers when the window is in, with the gains or why not.
+async fn post_rezero(State(s): State<Shared>) -> (StatusCode, Json<serde_json::Value>) {
+    let Some(handle) = &s.rezero else {
+        let why = "re-zero works on a live session, not a replay";
+        return (StatusCode::CONFLICT, Json(serde_json::json!({ "error": why })));
+    };
+    match tokio::time::timeout(std::time::Duration::from_secs(70), handle.rezero("viewer")).await {
+        Ok(Ok(row)) => (
+            StatusCode::OK,
+            Json(serde_json::json!({
+                "round_seq": row.round_seq, "rounds": row.rounds, "gain_min": row.gain_min, "gain_max": row.gain_max,
+            })),
+        ),
+        Ok(Err(e)) => (StatusCode::CONFLICT, Json(serde_json::json!({ "error": e.to_string() }))),
+        Err(_) => {
+            (StatusCode::GATEWAY_TIMEOUT, Json(serde_json::json!({ "error": "re-zero: no rounds came in 70 s" })))
+        }
     }
 }
 

@@ -43,9 +43,16 @@ fn status(req: ureq::RequestBuilder<ureq::typestate::WithoutBody>) -> (u16, Opti
 async fn beyond_loopback_the_viewer_needs_the_token() {
     let dir = assets();
     let (frames, _) = tokio::sync::broadcast::channel(4);
-    let refused =
-        ViewerServer::start("0.0.0.0:0".parse().unwrap(), dir.path(), scene(), frames.clone(), Meters::default(), None)
-            .await;
+    let refused = ViewerServer::start(
+        "0.0.0.0:0".parse().unwrap(),
+        dir.path(),
+        scene(),
+        frames.clone(),
+        Meters::default(),
+        None,
+        None,
+    )
+    .await;
     assert!(matches!(refused, Err(ViewerError::Unprotected(_))), "{:?}", refused.err());
     let token: Arc<str> = Arc::from("t0ken-for-the-viewer");
     let meters = Meters::default();
@@ -56,6 +63,7 @@ async fn beyond_loopback_the_viewer_needs_the_token() {
         frames,
         meters.clone(),
         Some(token.clone()),
+        None,
     )
     .await
     .unwrap();

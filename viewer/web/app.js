@@ -159,6 +159,25 @@ ws.onmessage = (e) => {
   $("status").textContent = `receiving (${frames} frames)`;
 };
 
+// "Hold still, re-zero": the next seconds of rounds become each cell's rest reading. The
+// server answers when they are in; the session records it.
+let rezeroing = false;
+window.addEventListener("keydown", async (e) => {
+  if (e.key !== "z" || rezeroing) return;
+  rezeroing = true;
+  $("rezero").textContent = "hold still…";
+  try {
+    const r = await fetch("/api/rezero", { method: "POST" });
+    const body = await r.json();
+    $("rezero").textContent = r.ok
+      ? `re-zeroed at round ${body.round_seq} from ${body.rounds} rounds (gains ${body.gain_min.toFixed(3)}–${body.gain_max.toFixed(3)})`
+      : `not re-zeroed: ${body.error}`;
+  } catch (err) {
+    $("rezero").textContent = `not re-zeroed: ${err}`;
+  }
+  rezeroing = false;
+});
+
 // Non-background pixels of the 3D view: what the page tells /api/report.
 function drawnPixels() {
   const gl = renderer.getContext();

@@ -116,6 +116,7 @@ fn from_mocap(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64)
         seconds: span,
         rows: rows.len(),
         held_out_rms_mm: Some(f.held_out_rms_mm),
+        rest_cells_pf: None,
         software_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     Ok((record, scaling))
@@ -125,12 +126,19 @@ fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) 
     let t = take.display();
     let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
     model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
-    let Some(trained) = &model.card.rest_cells_pf else {
+    if model.card.rest_cells_pf.is_none() {
         bail!(
             "the model's card has no rest baseline (it was trained before cards recorded one); retrain it, or calibrate from a labeled take (--session)"
         );
+    }
+    // Against the rest the model expects now: a second rest calibration corrects the
+    // first, it does not stack on it.
+    let Some(expected) = model.card.expected_rest_pf() else {
+        bail!(
+            "the model was last calibrated from a labeled take, whose correction has no single rest reading to re-zero against; calibrate the uncalibrated model from the rest take instead"
+        );
     };
-    let scaling = rest_scaling(model.regressor.input_scaling(), trained, &rest.cells_pf)
+    let scaling = rest_scaling(model.regressor.input_scaling(), &expected, &rest.cells_pf)
         .with_context(|| format!("calibrating from {t}"))?;
     let record = CalibrationRecord {
         method: CalibrationMethod::RestBaseline,
@@ -139,6 +147,7 @@ fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) 
         seconds: rest.seconds,
         rows: rest.rounds,
         held_out_rms_mm: None,
+        rest_cells_pf: Some(rest.cells_pf.clone()),
         software_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     Ok((record, scaling))

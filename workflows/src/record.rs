@@ -21,6 +21,7 @@ use stretchcap_stages::lab::{LabLayout, lab_layout, live_graph, live_sources};
 
 use crate::status::StatusLine;
 use stretchcap_stages::reconstruction_model::load_reconstruction;
+use stretchcap_stages::reconstructor::BaselineParams;
 use stretchcap_viewer::attach_viewer;
 
 /// What `record` captures.
@@ -96,7 +97,13 @@ pub fn capture(args: &RecordSpec, with_mocap: bool, observer: &dyn Observer) -> 
     }
     let (reconstruction, mesh) = match &args.model {
         Some(m) => {
-            let l = load_reconstruction(m, &layout, true)?;
+            let mut l = load_reconstruction(m, &layout, true)?;
+            let serve = &config.serve;
+            l.reconstruction.model.baseline = BaselineParams {
+                track_drift: serve.track_drift,
+                window_s: serve.rezero_s,
+                ..BaselineParams::default()
+            };
             (Some(l.reconstruction), Some(l.mesh))
         }
         None => (None, None),

@@ -9,14 +9,17 @@ use crate::{Context, Observer, bail};
 use stretchcap_actors::Pace;
 use stretchcap_actors::{Spawner, SystemClock, flush_policy};
 use stretchcap_protocol::natnet::NatNetVersion;
+use stretchcap_schemas::StreamRecord;
+use stretchcap_schemas::streams::BaselineCorrection;
 use stretchcap_sensor::Layout;
 use stretchcap_sensor::physics::Ne555;
-use stretchcap_sessions::{Anchors, Manifest, Session};
+use stretchcap_sessions::{Anchors, Manifest, Session, StreamReader};
 use stretchcap_stages::graph::{AcquisitionGraph, GraphSpec};
 use stretchcap_stages::replay_source::{read_raw, replay_raw};
 use stretchcap_viewer::Timeline;
 
 use stretchcap_stages::reconstruction_model::load_reconstruction;
+use stretchcap_stages::reconstructor::BaselineParams;
 use stretchcap_viewer::attach_viewer;
 
 /// Arguments of `replay`.
@@ -113,7 +116,17 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
     spec.mocap = !datagrams.is_empty();
     let mut mesh = None;
     if let Some(m) = &args.model {
-        let l = load_reconstruction(m, &layout, false)?;
+        let mut l = load_reconstruction(m, &layout, false)?;
+        // The baseline kept as the recording kept it: its drift tracking, and its re-zeros
+        // over the same rounds.
+        let serve = &c["serve"];
+        let defaults = BaselineParams::default();
+        l.reconstruction.model.baseline = BaselineParams {
+            track_drift: serve["track_drift"].as_bool().unwrap_or(false),
+            window_s: serve["rezero_s"].as_f64().unwrap_or(defaults.window_s),
+            ..defaults
+        };
+        l.reconstruction.model.replay_rezeros = recorded_rezeros(&args.session)?;
         spec.reconstruction = Some(l.reconstruction);
         mesh = Some(l.mesh);
     }
@@ -164,4 +177,18 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
         );
     }
     Ok(Replayed { dir, summary, sent: (sent_serial, sent_datagrams) })
+}
+
+/// The first rounds' host times of the re-zeros `session` recorded (none without the stream).
+fn recorded_rezeros(session: &Path) -> crate::Result<Vec<u64>> {
+    if !stretchcap_sessions::stream_names(session)
+        .with_context(|| format!("listing the streams of {}", session.display()))?
+        .contains(BaselineCorrection::STREAM)
+    {
+        return Ok(Vec::new());
+    }
+    let rows = StreamReader::<BaselineCorrection>::open(session)
+        .and_then(|r| r.read_all())
+        .with_context(|| format!("reading the baseline corrections of {}", session.display()))?;
+    Ok(rows.iter().filter(|r| r.trigger == "rezero").map(|r| r.window_start_ns).collect())
 }

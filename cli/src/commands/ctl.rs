@@ -59,6 +59,15 @@ pub enum CtlCommand {
         #[arg(long)]
         json: bool,
     },
+    /// "Hold still": re-zero the live reconstruction of the session being recorded from its
+    /// next rounds (the user at rest); prints the gains' range when it is done.
+    Rezero {
+        /// The session expected to be recording.
+        id: Option<String>,
+        /// Print the JSON the API returns.
+        #[arg(long)]
+        json: bool,
+    },
     /// Annotate a session (`current`: the one being recorded).
     Annotate {
         /// The session.
@@ -200,6 +209,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     s["id"].as_str().unwrap_or_default(),
                     s["state"].as_str().unwrap_or_default(),
                     rows_total(&s)
+                );
+            }
+        }
+        CtlCommand::Rezero { id, json } => {
+            let path = format!("/sessions/{}/rezero", id.as_deref().unwrap_or("current"));
+            let s = client.call("POST", &path, None)?;
+            if json {
+                outln!(out, "{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                outln!(
+                    out,
+                    "re-zeroed at round {} from {} rounds: gains {:.4} to {:.4}",
+                    s["round_seq"],
+                    s["rounds"],
+                    s["gain_min"].as_f64().unwrap_or(f64::NAN),
+                    s["gain_max"].as_f64().unwrap_or(f64::NAN)
                 );
             }
         }

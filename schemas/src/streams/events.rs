@@ -25,6 +25,9 @@ pub enum EventKind {
     Error,
     /// Data was recovered (e.g. a write-ahead log after a crash); `count` rows.
     Recovered,
+    /// A request from outside the graph (a re-zero asked through `serve` or the viewer);
+    /// `detail` says what was asked and how it ended.
+    Request,
 }
 
 impl EventKind {
@@ -39,6 +42,7 @@ impl EventKind {
             EventKind::Gap => "gap",
             EventKind::Error => "error",
             EventKind::Recovered => "recovered",
+            EventKind::Request => "request",
         }
     }
 }
@@ -96,6 +100,7 @@ mod tests {
             EventKind::Gap,
             EventKind::Error,
             EventKind::Recovered,
+            EventKind::Request,
         ];
         let rows = kinds
             .iter()

@@ -1,5 +1,6 @@
 //! One module per stream the pipeline carries.
 
+mod baseline;
 mod board;
 mod cells;
 mod clocks;
@@ -14,6 +15,7 @@ mod synced;
 mod training;
 mod truth;
 
+pub use baseline::BaselineCorrection;
 pub use board::BoardReading;
 pub use cells::CellFrame;
 pub use clocks::ClockEstimate;
