@@ -634,4 +634,17 @@ fn serve_rezeroes_the_live_reconstruction_on_request_and_records_it() {
     let asked: Vec<&str> = events.iter().filter(|e| e.kind == EventKind::Request).map(|e| e.detail.as_str()).collect();
     assert_eq!(asked.len(), 2, "{asked:?}");
     assert!(asked[0].contains("asked by api") && asked[1].contains("done from"), "{asked:?}");
+
+    // A replay re-zeros over the same rounds: the same gains, and the live predictions bit
+    // for bit.
+    use stretchcap_schemas::streams::ModelPrediction;
+    let again = dir.path().join("replay");
+    let (o, a, m) = (out.to_str().unwrap(), again.to_str().unwrap(), model.to_str().unwrap());
+    run(&["replay", o, "--out", a, "--model", m, "--speed", "max", "--quiet"]);
+    let replayed = StreamReader::<BaselineCorrection>::open(&again).unwrap().read_all().unwrap();
+    assert_eq!(replayed, rows);
+    let live = StreamReader::<ModelPrediction>::open(&out).unwrap().read_all().unwrap();
+    let replay = StreamReader::<ModelPrediction>::open(&again).unwrap().read_all().unwrap();
+    assert!(live.len() > 20, "{} live predictions", live.len());
+    assert_eq!(replay, live);
 }
