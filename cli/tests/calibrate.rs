@@ -128,3 +128,29 @@ fn a_short_calibration_study_writes_every_case() {
         assert!(mean > 0.0 && mean <= max, "{r}");
     }
 }
+
+/// `study drift` on a minute's take with a pause at rest every 15 s: both cases are scored
+/// on the first and last parts, and the tracking found the pauses (the first sets the
+/// reference, the later ones follow the drift).
+#[test]
+fn a_short_drift_study_scores_both_cases_and_follows_the_drift_through_the_pauses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let work = tmp.path().join("study");
+    let md = tmp.path().join("drift.md");
+    let args = ["study", "drift", "--train-s", "40", "--test-s", "15", "--hidden", "32,32", "--epochs", "4"];
+    let more = ["--take-s", "60", "--part-s", "20", "--rest-pauses", "15,5", "--work", work.to_str().unwrap(), "--out"];
+    ok(&stretchcap(&[&args[..], &more[..], &[md.to_str().unwrap()]].concat()));
+    let table = std::fs::read_to_string(&md).unwrap();
+    assert!(table.starts_with("Made by `stretchcap study drift --train-s 40"), "{table}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(md.with_extension("json")).unwrap()).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    let cases: Vec<&str> = rows.iter().map(|r| r["case"].as_str().unwrap()).collect();
+    assert_eq!(cases, ["uncorrected", "drift-tracked"], "{json}");
+    for r in rows {
+        assert!(r["first_frames"].as_u64().unwrap() > 20 && r["last_frames"].as_u64().unwrap() > 20, "{r}");
+        let ratio = r["last_mean_mm"].as_f64().unwrap() / r["first_mean_mm"].as_f64().unwrap();
+        assert!((ratio - r["last_over_first"].as_f64().unwrap()).abs() < 0.01, "{r}");
+    }
+    assert!(rows[1]["drift_updates"].as_u64().unwrap() >= 1, "{json}");
+}

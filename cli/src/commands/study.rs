@@ -1,10 +1,10 @@
-//! `stretchcap study predictors|sessions|interpolation|calibration`: the paper's tables
+//! `stretchcap study predictors|sessions|interpolation|calibration|drift`: the paper's tables
 //! (and the calibration table) on simulated sessions.
 
 use anyhow::Context;
 use stretchcap_workflows::study::{
-    CalibrationArgs, InterpolationArgs, PredictorArgs, SessionsArgs, Studied, calibration_study, interpolation,
-    predictors, sessions_study,
+    CalibrationArgs, DriftArgs, InterpolationArgs, PredictorArgs, SessionsArgs, Studied, calibration_study,
+    drift_study, interpolation, predictors, sessions_study,
 };
 
 use super::stdout::{emit, emit_json};
@@ -33,6 +33,9 @@ pub enum StudyCommand {
     /// The out-of-session takes of `study sessions`, uncalibrated, calibrated from a rest
     /// take, and calibrated from 5–30 s of a labeled take.
     Calibration(CalibrationArgs),
+    /// A long take with the baseline drift on, its first and last minutes scored with the
+    /// reconstructor's drift tracking off and on.
+    Drift(DriftArgs),
 }
 
 /// The command line as typed, for the table's head.
@@ -60,6 +63,10 @@ pub fn run(StudyArgs { command: cmd, json: as_json }: StudyArgs) -> anyhow::Resu
         StudyCommand::Calibration(mut a) => {
             a.common.command = command_line();
             calibration_study(&a, &notes)?
+        }
+        StudyCommand::Drift(mut a) => {
+            a.common.command = command_line();
+            drift_study(&a, &notes)?
         }
     };
     if as_json {

@@ -1,17 +1,19 @@
-//! `stretchcap study predictors|sessions|interpolation|calibration`: the paper's predictor
-//! comparison (Table 2), its in- and out-of-session comparison, its interpolation table
-//! (Table 3) and the out-of-session takes calibrated (issue 21),
+//! `stretchcap study predictors|sessions|interpolation|calibration|drift`: the paper's
+//! predictor comparison (Table 2), its in- and out-of-session comparison, its interpolation
+//! table (Table 3), the out-of-session takes calibrated and a long take's drift (issue 21),
 //! regenerated on simulated sessions with the same simulate → label → train → eval steps a
 //! user runs by hand. Each writes its table as Markdown, the command first, and as JSON
 //! beside it (`command` and `rows`).
 
 mod calibration;
+mod drift;
 mod interpolation;
 pub mod paper;
 mod predictors;
 mod sessions;
 
 pub use calibration::{CalibrationArgs, calibration_study};
+pub use drift::{DriftArgs, drift_study};
 pub use interpolation::{InterpolationArgs, interpolation};
 pub use predictors::{PredictorArgs, predictors};
 pub use sessions::{SessionsArgs, sessions_study};
