@@ -16,6 +16,7 @@
 use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
+use stretchcap_learn::calibrate::median;
 
 /// How the baseline is kept.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,6 +63,17 @@ pub enum BaselineTrigger {
     Reference,
     /// A later rest moment: the drift followed.
     Rest,
+}
+
+impl BaselineTrigger {
+    /// The trigger's name as `baseline_corrections` records it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BaselineTrigger::Rezero => "rezero",
+            BaselineTrigger::Reference => "reference",
+            BaselineTrigger::Rest => "rest",
+        }
+    }
 }
 
 /// One change of the correction.
@@ -313,15 +325,6 @@ fn per_cell_median(rows: &[&[f64]]) -> Result<Vec<f64>, RezeroError> {
             if m.is_finite() && m > 0.0 { Ok(m) } else { Err(RezeroError::Reading { cell: j, value: m }) }
         })
         .collect()
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let k = v.len() / 2;
-    if v.len() % 2 == 1 { v[k] } else { 0.5 * (v[k - 1] + v[k]) }
 }
 
 #[cfg(test)]

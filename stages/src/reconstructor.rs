@@ -248,15 +248,10 @@ impl ReconstructorStage {
             Ok(u) => {
                 let (lo, hi) =
                     u.gains.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), g| (l.min(*g), h.max(*g)));
-                let trigger = match u.trigger {
-                    BaselineTrigger::Rezero => "rezero",
-                    BaselineTrigger::Reference => "reference",
-                    BaselineTrigger::Rest => "rest",
-                };
                 let row = BaselineCorrection {
                     round_seq: c.round_seq,
                     host_time_ns: c.host_time_ns,
-                    trigger: trigger.into(),
+                    trigger: u.trigger.as_str().into(),
                     window_start_ns: u.window_ns[0],
                     window_end_ns: u.window_ns[1],
                     rounds: u.rounds as u32,
