@@ -160,7 +160,7 @@ mod tests {
 
     fn with_version(version: &str) -> Schema {
         let mut schema = (*schema_of::<BoardReading>()).clone();
-        schema.metadata.insert(SCHEMA_VERSION_KEY, version);
+        schema.metadata.insert(SCHEMA_VERSION_KEY.to_string(), version.to_string());
         schema
     }
 

@@ -310,7 +310,7 @@ fn newer_schema_version_is_refused_naming_stream_file_and_versions() {
     let seg = ok(list_segments(&dir, MocapFrame::STREAM)).remove(0).path;
     let mut schema = (*schema_of::<MocapFrame>()).clone();
     let next = (MocapFrame::VERSION + 1).to_string();
-    schema.metadata.insert(SCHEMA_VERSION_KEY, next.clone());
+    schema.metadata.insert(SCHEMA_VERSION_KEY.to_string(), next.clone());
     let columns = ok(to_batch(&[frame(0)])).columns().to_vec();
     let batch = ok(arrow::record_batch::RecordBatch::try_new(Arc::new(schema.clone()), columns));
     let file = ok(std::fs::File::create(&seg));
