@@ -51,6 +51,17 @@ pub async fn open(url: &Url, options: &HashMap<String, String>) -> Result<Option
     }
 }
 
+/// The configuration (`stretchcap.schema`, `stretchcap.unit.*`, ...) of the archive's table
+/// of `stream`, or `None` if nothing has been pushed into it yet.
+pub async fn configuration(archive: &crate::Archive, stream: &str) -> Result<Option<HashMap<String, String>>> {
+    let url = archive.stream_table(stream)?;
+    let Some(table) = open(&url, archive.options()).await? else {
+        return Ok(None);
+    };
+    let state = table.snapshot().map_err(ArchiveError::delta(&url))?;
+    Ok(Some(state.metadata().configuration().clone()))
+}
+
 /// Whether `session` has landed in `table`.
 pub async fn holds(table: &DeltaTable, url: &Url, session: &str) -> Result<bool> {
     let state = table.snapshot().map_err(ArchiveError::delta(url))?;

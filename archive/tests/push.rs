@@ -81,8 +81,7 @@ async fn a_session_lands_once_with_its_rows_units_and_catalog_row() {
     assert_eq!(per["mocap_frames"], 40);
 
     // The table carries the stream's schema metadata.
-    let table = deltalake::open_table(archive.stream_table("mocap_frames").unwrap()).await.unwrap();
-    let config = table.snapshot().unwrap().metadata().configuration().clone();
+    let config = stretchcap_archive::table::configuration(&archive, "mocap_frames").await.unwrap().unwrap();
     assert_eq!(config.get("stretchcap.schema").map(String::as_str), Some("mocap_frames"));
     assert!(config.contains_key("stretchcap.schema_version"), "{config:?}");
     assert!(config.keys().any(|k| k.starts_with("stretchcap.unit.")), "{config:?}");
