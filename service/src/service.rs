@@ -418,15 +418,11 @@ impl Service {
         let Some(handle) = live.rezero else {
             return Err(Refusal::new(409, format!("session {id} has no live reconstructor: set [serve] model")));
         };
-        let wait = std::time::Duration::from_secs_f64(self.config.serve.rezero_s + 5.0);
-        match tokio::time::timeout(wait, handle.rezero("api")).await {
-            Ok(Ok(row)) => Ok(row),
-            Ok(Err(e @ (RezeroFailed::Rezero(_) | RezeroFailed::NotRunning))) => Err(Refusal::new(409, e.to_string())),
-            Ok(Err(e)) => Err(Refusal::internal(e)),
-            Err(_) => Err(Refusal::new(
-                504,
-                format!("re-zero: no rounds came in {:.0} s (is the board streaming?)", wait.as_secs_f64()),
-            )),
+        match handle.rezero("api").await {
+            Ok(row) => Ok(row),
+            Err(e @ (RezeroFailed::Rezero(_) | RezeroFailed::NotRunning)) => Err(Refusal::new(409, e.to_string())),
+            Err(e @ RezeroFailed::TimedOut { .. }) => Err(Refusal::new(504, e.to_string())),
+            Err(e) => Err(Refusal::internal(e)),
         }
     }
 

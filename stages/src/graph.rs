@@ -228,7 +228,7 @@ impl AcquisitionGraph {
                     out,
                 };
                 let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
-                r.rezero.connect(stage.clone());
+                r.rezero.connect(stage.clone(), r.model.baseline.window_s);
                 Some(stage)
             }
             None => None,

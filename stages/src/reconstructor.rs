@@ -107,7 +107,16 @@ pub enum RezeroFailed {
     /// The reconstructor could not be reached or stopped before replying.
     #[error("re-zero: the reconstructor did not answer: {0}")]
     NoAnswer(String),
+    /// The window's rounds did not come in time (the board is not streaming).
+    #[error("re-zero: no rounds came in {waited_s:.0} s (is the board streaming?)")]
+    TimedOut {
+        /// How long the request waited: the window plus [`REZERO_GRACE_S`].
+        waited_s: f64,
+    },
 }
+
+/// How much longer than its window a re-zero waits for rounds before it gives up.
+pub const REZERO_GRACE_S: f64 = 5.0;
 
 /// The reconstructor's answer to a [`Rezero`].
 pub type RezeroReply = Result<BaselineCorrection, RezeroFailed>;
@@ -115,27 +124,40 @@ pub type RezeroReply = Result<BaselineCorrection, RezeroFailed>;
 /// Where re-zero requests reach a graph's reconstructor: made with the graph's spec, set
 /// when the graph spawns it, used by the service and the viewer.
 #[derive(Clone, Default)]
-pub struct RezeroHandle(Arc<OnceLock<ReplyRecipient<Rezero, BaselineCorrection, RezeroFailed>>>);
+pub struct RezeroHandle(Arc<OnceLock<Connected>>);
+
+/// A connected handle: where requests go and how long one waits.
+struct Connected {
+    to: ReplyRecipient<Rezero, BaselineCorrection, RezeroFailed>,
+    wait: std::time::Duration,
+}
 
 impl std::fmt::Debug for RezeroHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_tuple("RezeroHandle").field(&self.0.get().is_some()).finish()
+        f.debug_tuple("RezeroHandle").field(&self.0.get().map(|c| c.wait)).finish()
     }
 }
 
 impl RezeroHandle {
-    /// Connects the handle to the running reconstructor (once).
-    pub fn connect(&self, to: ActorRef<ReconstructorStage>) {
-        let _ = self.0.set(to.reply_recipient::<Rezero>());
+    /// Connects the handle to the running reconstructor (once), whose re-zero window is
+    /// `window_s` seconds.
+    pub fn connect(&self, to: ActorRef<ReconstructorStage>, window_s: f64) {
+        let wait = std::time::Duration::from_secs_f64((window_s + REZERO_GRACE_S).clamp(0.0, 3600.0));
+        let _ = self.0.set(Connected { to: to.reply_recipient::<Rezero>(), wait });
     }
 
-    /// Asks for a re-zero and waits for its window.
+    /// Asks for a re-zero and waits for its window, at most the window plus
+    /// [`REZERO_GRACE_S`].
     pub async fn rezero(&self, by: &str) -> RezeroReply {
-        let to = self.0.get().ok_or(RezeroFailed::NotRunning)?;
-        to.ask(Rezero { by: by.to_string() }).await.map_err(|e| match e {
-            SendError::HandlerError(e) => e,
-            other => RezeroFailed::NoAnswer(other.to_string()),
-        })
+        let c = self.0.get().ok_or(RezeroFailed::NotRunning)?;
+        let asked = c.to.ask(Rezero { by: by.to_string() });
+        match tokio::time::timeout(c.wait, asked).await {
+            Ok(answer) => answer.map_err(|e| match e {
+                SendError::HandlerError(e) => e,
+                other => RezeroFailed::NoAnswer(other.to_string()),
+            }),
+            Err(_) => Err(RezeroFailed::TimedOut { waited_s: c.wait.as_secs_f64() }),
+        }
     }
 }
 

@@ -192,7 +192,7 @@ async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_record
     let handle = RezeroHandle::default();
     assert!(matches!(handle.rezero("test").await, Err(stretchcap_stages::reconstructor::RezeroFailed::NotRunning)));
     let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
-    handle.connect(stage.clone());
+    handle.connect(stage.clone(), 2.0);
 
     // At rest, every cell 3 % high; rounds every 100 ms from 1 s on.
     let drifted = |seq: u64| {

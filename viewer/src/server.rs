@@ -13,7 +13,7 @@ use axum::extract::ws::{Message as WsMessage, WebSocket, WebSocketUpgrade};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Json};
 use axum::routing::{get, post};
-use stretchcap_stages::reconstructor::RezeroHandle;
+use stretchcap_stages::reconstructor::{RezeroFailed, RezeroHandle};
 use tokio::sync::broadcast;
 use tower_http::services::{ServeDir, ServeFile};
 
@@ -146,17 +146,17 @@ async fn post_rezero(State(s): State<Shared>) -> (StatusCode, Json<serde_json::V
         let why = "re-zero works on a live session, not a replay";
         return (StatusCode::CONFLICT, Json(serde_json::json!({ "error": why })));
     };
-    match tokio::time::timeout(std::time::Duration::from_secs(70), handle.rezero("viewer")).await {
-        Ok(Ok(row)) => (
+    match handle.rezero("viewer").await {
+        Ok(row) => (
             StatusCode::OK,
             Json(serde_json::json!({
                 "round_seq": row.round_seq, "rounds": row.rounds, "gain_min": row.gain_min, "gain_max": row.gain_max,
             })),
         ),
-        Ok(Err(e)) => (StatusCode::CONFLICT, Json(serde_json::json!({ "error": e.to_string() }))),
-        Err(_) => {
-            (StatusCode::GATEWAY_TIMEOUT, Json(serde_json::json!({ "error": "re-zero: no rounds came in 70 s" })))
+        Err(e @ RezeroFailed::TimedOut { .. }) => {
+            (StatusCode::GATEWAY_TIMEOUT, Json(serde_json::json!({ "error": e.to_string() })))
         }
+        Err(e) => (StatusCode::CONFLICT, Json(serde_json::json!({ "error": e.to_string() }))),
     }
 }
 
