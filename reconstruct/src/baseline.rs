@@ -9,9 +9,17 @@
 //!   user was asked to hold still), and matches them to the model's expected rest (the
 //!   card's rest baseline), or, for a model without one, makes them the reference.
 //! * Drift tracking takes a window of `window_s` seconds in which every round predicts the
-//!   markers within `near_rest_mm` of the model's rest prediction. The first such window of
-//!   a session with no re-zero yet sets the reference (the baseline is taken as right at
-//!   the session's start); each later one sets the gains.
+//!   markers within `near_rest_mm` of the model's rest prediction and the cells hold still:
+//!   the median over the cells of their readings' spread (10th to 90th percentile over the
+//!   median) is at most `still_cells_frac`. A prediction near rest alone also passes a
+//!   sheet moving through the rest pose, whose cells are not at their rest. The first such
+//!   window of a session with no re-zero yet sets the reference (the baseline is taken as
+//!   right at the session's start); each later one sets the gains.
+//! * A drift update trusts the sheet's common drift more than each cell's own: a held rest
+//!   repeats only to a few per cent per cell (the tissue under the sheet goes on moving),
+//!   more than a warming sheet drifts on its own. So the gains are the median over the cells
+//!   of reference over reading, times each cell's own ratio to that median limited to
+//!   `max_cell_drift` either way.
 
 use std::collections::VecDeque;
 
@@ -35,10 +43,27 @@ pub struct BaselineParams {
     /// Largest 90th-percentile distance of a re-zero's predictions from their median before
     /// it is refused as moved, mm.
     pub still_mm: f64,
+    /// Largest median over the cells of their readings' spread over a drift window (10th
+    /// to 90th percentile, as a fraction of their median) for the window to count as held
+    /// still.
+    #[serde(default = "default_still_cells_frac")]
+    pub still_cells_frac: f64,
+    /// Largest departure of one cell's drift gain from the sheet's common one, as a fraction.
+    #[serde(default = "default_max_cell_drift")]
+    pub max_cell_drift: f64,
+}
+
+fn default_still_cells_frac() -> f64 {
+    BaselineParams::default().still_cells_frac
+}
+
+fn default_max_cell_drift() -> f64 {
+    BaselineParams::default().max_cell_drift
 }
 
 impl Default for BaselineParams {
-    /// Drift tracking off; windows of 2 s and at least 8 rounds; at rest within 3 mm; an
+    /// Drift tracking off; windows of 2 s and at least 8 rounds; at rest within 3 mm with
+    /// the cells' median spread within 4 %; a cell's drift within 2 % of the common one; an
     /// update at most every 10 s; a re-zero refused beyond 5 mm of movement.
     fn default() -> Self {
         BaselineParams {
@@ -48,6 +73,8 @@ impl Default for BaselineParams {
             near_rest_mm: 3.0,
             every_s: 10.0,
             still_mm: 5.0,
+            still_cells_frac: 0.04,
+            max_cell_drift: 0.02,
         }
     }
 }
@@ -144,6 +171,7 @@ pub struct BaselineTracker {
     reference: Option<Vec<f64>>,
     gains: Vec<f64>,
     window: VecDeque<(u64, Vec<f64>)>,
+    rest_since_ns: Option<u64>,
     last_update_ns: Option<u64>,
     pending: Option<Pending>,
 }
@@ -165,6 +193,7 @@ impl BaselineTracker {
             reference: None,
             gains: vec![1.0; cells],
             window: VecDeque::new(),
+            rest_since_ns: None,
             last_update_ns: None,
             pending: None,
         }
@@ -231,19 +260,28 @@ impl BaselineTracker {
             self.rest_markers.as_deref().is_some_and(|r| mean_distance(predicted, r) <= self.params.near_rest_mm);
         if !at_rest {
             self.window.clear();
+            self.rest_since_ns = None;
             return None;
         }
+        let since = *self.rest_since_ns.get_or_insert(t_ns);
         self.window.push_back((t_ns, raw_pf.to_vec()));
-        let first = self.window.front().map_or(t_ns, |w| w.0);
+        while self.window.front().is_some_and(|w| t_ns.saturating_sub(w.0) > window_ns) {
+            self.window.pop_front();
+        }
         let due = self.last_update_ns.is_none_or(|l| t_ns.saturating_sub(l) >= (self.params.every_s * 1e9) as u64);
-        if t_ns.saturating_sub(first) < window_ns || self.window.len() < self.params.min_rounds || !due {
+        if t_ns.saturating_sub(since) < window_ns || self.window.len() < self.params.min_rounds || !due {
             return None;
         }
+        let first = self.window.front().map_or(t_ns, |w| w.0);
         let rows: Vec<&[f64]> = self.window.iter().map(|w| w.1.as_slice()).collect();
+        if median_spread(&rows) > self.params.still_cells_frac {
+            return None;
+        }
         let reading = match per_cell_median(&rows) {
             Ok(r) => r,
             Err(e) => {
                 self.window.clear();
+                self.rest_since_ns = None;
                 return Some(Err(e));
             }
         };
@@ -253,7 +291,7 @@ impl BaselineTracker {
                 BaselineTrigger::Reference
             }
             Some(reference) => {
-                self.gains = reference.iter().zip(&reading).map(|(r, x)| r / x).collect();
+                self.gains = drift_gains(reference, &reading, self.params.max_cell_drift);
                 BaselineTrigger::Rest
             }
         };
@@ -261,6 +299,7 @@ impl BaselineTracker {
             BaselineUpdate { trigger: update, window_ns: [first, t_ns], rounds: rows.len(), gains: self.gains.clone() };
         self.last_update_ns = Some(t_ns);
         self.window.clear();
+        self.rest_since_ns = None;
         Some(Ok(out))
     }
 
@@ -293,6 +332,7 @@ impl BaselineTracker {
         let (first, last) = (p.rounds.first().map_or(0, |r| r.0), p.rounds.last().map_or(0, |r| r.0));
         self.last_update_ns = Some(last);
         self.window.clear();
+        self.rest_since_ns = None;
         Ok(BaselineUpdate {
             trigger: BaselineTrigger::Rezero,
             window_ns: [first, last],
@@ -313,6 +353,33 @@ fn mean_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
         .sum();
     sum / a.len() as f64
+}
+
+/// The median over the columns of `rows` of their spread (10th to 90th percentile) as a
+/// fraction of their median (infinite for a median that is not positive).
+fn median_spread(rows: &[&[f64]]) -> f64 {
+    let (n, cells) = (rows.len(), rows.first().map_or(0, |r| r.len()));
+    if n == 0 || cells == 0 {
+        return f64::INFINITY;
+    }
+    let mut spreads: Vec<f64> = (0..cells)
+        .map(|j| {
+            let mut v: Vec<f64> = rows.iter().map(|r| r[j]).collect();
+            let m = median(&mut v); // sorts `v`
+            let (lo, hi) = (v[n / 10], v[(n * 9) / 10]);
+            if m > 0.0 { (hi - lo) / m } else { f64::INFINITY }
+        })
+        .collect();
+    median(&mut spreads)
+}
+
+/// The drift gains from a rest `reading` against the `reference`: the cells' common ratio
+/// (their median), times each cell's own ratio to it limited to `1 ± max_cell_drift`.
+fn drift_gains(reference: &[f64], reading: &[f64], max_cell_drift: f64) -> Vec<f64> {
+    let ratios: Vec<f64> = reference.iter().zip(reading).map(|(r, x)| r / x).collect();
+    let common = median(&mut ratios.clone());
+    let limit = max_cell_drift.max(0.0);
+    ratios.iter().map(|q| common * (q / common).clamp(1.0 - limit, 1.0 + limit)).collect()
 }
 
 /// Each column's median over `rows`, refused where it is not a positive, finite reading.
@@ -422,6 +489,23 @@ mod tests {
         for (g, d) in updates[1].gains.iter().zip(drift) {
             assert!((g * d - 1.0).abs() < 0.01, "gain {g} for a drift of {d}");
         }
+        // A cell whose rest reads 10 % off the others' drift is held to 2 % of it.
+        let mut odd = BaselineTracker::new(3, params, None, Some(rest.clone()));
+        let mut got = Vec::new();
+        for k in 0..300u64 {
+            let d = if k < 50 { [1.0; 3] } else { [1.01, 1.01, 1.11] };
+            if let Some(u) = odd.observe(k * SEC / 10, &reading(&truth, &d, k), &rest) {
+                got.push(u.unwrap());
+            }
+        }
+        let last = &got.last().unwrap().gains;
+        assert!((last[0] * 1.01 - 1.0).abs() < 0.005 && (last[1] * 1.01 - 1.0).abs() < 0.005, "{last:?}");
+        assert!((last[2] * 1.01 - 0.98).abs() < 0.005, "{last:?}");
+        // Passing through the rest pose (predicted at rest, cells swinging ±10 % over 4 s),
+        // nothing is taken.
+        let mut passing = BaselineTracker::new(3, params, None, Some(rest.clone()));
+        let swing = |k: u64| [1.0 + 0.1 * (k as f64 * std::f64::consts::PI / 20.0).sin(); 3];
+        assert!((0..300).all(|k| passing.observe(k * SEC / 10, &reading(&truth, &swing(k), k), &rest).is_none()));
         // Moving, nothing is taken; off, nothing either.
         let mut off = BaselineTracker::new(3, BaselineParams::default(), None, Some(rest.clone()));
         assert!((0..100).all(|k| off.observe(k * SEC / 10, &truth, &rest).is_none()));
