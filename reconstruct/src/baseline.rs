@@ -46,19 +46,9 @@ pub struct BaselineParams {
     /// Largest median over the cells of their readings' spread over a drift window (10th
     /// to 90th percentile, as a fraction of their median) for the window to count as held
     /// still.
-    #[serde(default = "default_still_cells_frac")]
     pub still_cells_frac: f64,
     /// Largest departure of one cell's drift gain from the sheet's common one, as a fraction.
-    #[serde(default = "default_max_cell_drift")]
     pub max_cell_drift: f64,
-}
-
-fn default_still_cells_frac() -> f64 {
-    BaselineParams::default().still_cells_frac
-}
-
-fn default_max_cell_drift() -> f64 {
-    BaselineParams::default().max_cell_drift
 }
 
 impl Default for BaselineParams {
@@ -274,10 +264,11 @@ impl BaselineTracker {
         }
         let first = self.window.front().map_or(t_ns, |w| w.0);
         let rows: Vec<&[f64]> = self.window.iter().map(|w| w.1.as_slice()).collect();
-        if median_spread(&rows) > self.params.still_cells_frac {
+        let (medians, mut spreads) = column_stats(&rows);
+        if spreads.is_empty() || median(&mut spreads) > self.params.still_cells_frac {
             return None;
         }
-        let reading = match per_cell_median(&rows) {
+        let reading = match checked_readings(medians) {
             Ok(r) => r,
             Err(e) => {
                 self.window.clear();
@@ -355,22 +346,21 @@ fn mean_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     sum / a.len() as f64
 }
 
-/// The median over the columns of `rows` of their spread (10th to 90th percentile) as a
-/// fraction of their median (infinite for a median that is not positive).
-fn median_spread(rows: &[&[f64]]) -> f64 {
+/// Each column's median over `rows`, and its spread (10th to 90th percentile) as a
+/// fraction of that median (infinite for a median that is not positive).
+fn column_stats(rows: &[&[f64]]) -> (Vec<f64>, Vec<f64>) {
     let (n, cells) = (rows.len(), rows.first().map_or(0, |r| r.len()));
-    if n == 0 || cells == 0 {
-        return f64::INFINITY;
+    if n == 0 {
+        return (Vec::new(), Vec::new());
     }
-    let mut spreads: Vec<f64> = (0..cells)
+    (0..cells)
         .map(|j| {
             let mut v: Vec<f64> = rows.iter().map(|r| r[j]).collect();
             let m = median(&mut v); // sorts `v`
             let (lo, hi) = (v[n / 10], v[(n * 9) / 10]);
-            if m > 0.0 { (hi - lo) / m } else { f64::INFINITY }
+            (m, if m > 0.0 { (hi - lo) / m } else { f64::INFINITY })
         })
-        .collect();
-    median(&mut spreads)
+        .unzip()
 }
 
 /// The drift gains from a rest `reading` against the `reference`: the cells' common ratio
@@ -384,14 +374,15 @@ fn drift_gains(reference: &[f64], reading: &[f64], max_cell_drift: f64) -> Vec<f
 
 /// Each column's median over `rows`, refused where it is not a positive, finite reading.
 fn per_cell_median(rows: &[&[f64]]) -> Result<Vec<f64>, RezeroError> {
-    let cells = rows.first().map_or(0, |r| r.len());
-    (0..cells)
-        .map(|j| {
-            let mut v: Vec<f64> = rows.iter().map(|r| r[j]).collect();
-            let m = median(&mut v);
-            if m.is_finite() && m > 0.0 { Ok(m) } else { Err(RezeroError::Reading { cell: j, value: m }) }
-        })
-        .collect()
+    checked_readings(column_stats(rows).0)
+}
+
+/// `medians` as rest readings, refused where one is not positive and finite.
+fn checked_readings(medians: Vec<f64>) -> Result<Vec<f64>, RezeroError> {
+    match medians.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+        Some(cell) => Err(RezeroError::Reading { cell, value: medians[cell] }),
+        None => Ok(medians),
+    }
 }
 
 #[cfg(test)]

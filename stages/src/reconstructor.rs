@@ -142,7 +142,8 @@ impl RezeroHandle {
     /// Connects the handle to the running reconstructor (once), whose re-zero window is
     /// `window_s` seconds.
     pub fn connect(&self, to: ActorRef<ReconstructorStage>, window_s: f64) {
-        let wait = std::time::Duration::from_secs_f64((window_s + REZERO_GRACE_S).clamp(0.0, 3600.0));
+        let grace = std::time::Duration::from_secs_f64(REZERO_GRACE_S);
+        let wait = std::time::Duration::try_from_secs_f64(window_s.min(3600.0)).map_or(grace, |w| w + grace);
         let _ = self.0.set(Connected { to: to.reply_recipient::<Rezero>(), wait });
     }
 
