@@ -79,8 +79,15 @@ pub struct ModelCard {
 pub enum CalibrationMethod {
     /// Per-cell gain and offset of the inputs fitted to a labeled take's markers.
     MocapInputAffine,
+    /// The MLP's output layer refitted to a labeled take's markers (closed form, ridge).
+    MocapOutputLayer,
+    /// Every weight of the MLP fine-tuned on a labeled take, stopped on its held-out part.
+    MocapFineTune,
     /// Per-cell baselines re-estimated from a take of the rest pose, without mocap.
     RestBaseline,
+    /// A take of the rest pose of the donning the model now fits, recorded as the rest
+    /// reading later rest calibrations and re-zeros compare against; the inputs unchanged.
+    RestReference,
 }
 
 /// One calibration, as the card records it.
@@ -106,13 +113,15 @@ pub struct CalibrationRecord {
 }
 
 impl ModelCard {
-    /// The rest reading the model expects, pF per cell: the last rest calibration's, or the
-    /// training baseline when none came after it; `None` without a baseline, or after a
+    /// The rest reading the model expects, pF per cell: the last rest calibration's or rest
+    /// reference's, or the training baseline when none came after it; `None` without a baseline, or after a
     /// mocap calibration (its per-cell correction has no single rest reading).
     pub fn expected_rest_pf(&self) -> Option<Vec<f64>> {
         match self.calibrations.last() {
             None => self.rest_cells_pf.clone(),
-            Some(c) if c.method == CalibrationMethod::RestBaseline => c.rest_cells_pf.clone(),
+            Some(c) if matches!(c.method, CalibrationMethod::RestBaseline | CalibrationMethod::RestReference) => {
+                c.rest_cells_pf.clone()
+            }
             Some(_) => None,
         }
     }

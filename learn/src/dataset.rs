@@ -111,6 +111,23 @@ impl Dataset {
         out
     }
 
+    /// These rows followed by `other`'s (of the same cells and markers).
+    pub fn joined(&self, other: &Dataset) -> Result<Dataset> {
+        if (self.n_inputs, self.n_markers) != (other.n_inputs, other.n_markers) {
+            return Err(LearnError::Data(format!(
+                "joining rows of {} cells and {} markers with rows of {} and {}",
+                self.n_inputs, self.n_markers, other.n_inputs, other.n_markers
+            )));
+        }
+        let mut out = self.clone();
+        out.inputs.extend_from_slice(&other.inputs);
+        out.targets.extend_from_slice(&other.targets);
+        out.observed.extend_from_slice(&other.observed);
+        out.session.extend_from_slice(&other.session);
+        out.round_seq.extend_from_slice(&other.round_seq);
+        Ok(out)
+    }
+
     /// Splits off the last `fraction` of each session's rows (by time) as validation; the
     /// rest is training. Random splits would put near-duplicate neighbouring rounds on both
     /// sides and make validation error meaninglessly low.

@@ -12,6 +12,7 @@ mod error;
 mod linear;
 mod metrics;
 pub mod mlp;
+pub mod refit;
 mod standardize;
 mod svr;
 mod trained;

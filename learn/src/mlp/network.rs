@@ -161,6 +161,40 @@ impl Mlp {
         Ok(self.out.forward(&h)?)
     }
 
+    /// Evaluation-mode outputs of the last hidden block (the output layer's inputs) for a
+    /// `[rows, n_inputs]` tensor.
+    pub fn features(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for b in &self.blocks {
+            h = b.norm.forward_t(&b.linear.forward(&h)?.relu()?, false)?;
+        }
+        Ok(h)
+    }
+
+    /// A copy of this network with its output layer replaced: `weight` is `[n_outputs,
+    /// last hidden width]` row-major.
+    pub fn with_output_layer(&self, weight: Vec<f32>, bias: Vec<f32>) -> Result<Mlp> {
+        let width = self.config.hidden.last().copied().unwrap_or(self.n_inputs);
+        let mut tensors = self.snapshot()?;
+        let dev = Device::Cpu;
+        if weight.len() != self.n_outputs * width || bias.len() != self.n_outputs {
+            return Err(LearnError::Data(format!(
+                "an output layer of {} weights and {} biases for {} outputs of {width} features",
+                weight.len(),
+                bias.len(),
+                self.n_outputs
+            )));
+        }
+        tensors.insert("out.weight".into(), Tensor::from_vec(weight, (self.n_outputs, width), &dev)?);
+        tensors.insert("out.bias".into(), Tensor::from_vec(bias, self.n_outputs, &dev)?);
+        Mlp::from_tensors(&self.config, self.n_inputs, self.n_outputs, &tensors)
+    }
+
+    /// An independent copy (its own variables).
+    pub fn deep_copy(&self) -> Result<Mlp> {
+        Mlp::from_tensors(&self.config, self.n_inputs, self.n_outputs, &self.snapshot()?)
+    }
+
     /// Evaluation-mode outputs for row-major standardized inputs.
     pub fn predict_standardized(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let rows = super::whole_rows(inputs.len(), self.n_inputs)?;
