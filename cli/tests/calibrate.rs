@@ -78,11 +78,51 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
     assert_eq!(j["method"], "rest_baseline", "{j}");
     assert!(j["rows"].as_u64().unwrap() >= 8, "{j}");
 
-    for (dir, method) in [(&by_mocap, "mocap_input_affine"), (&by_rest, "rest_baseline")] {
+    // A rest take of the training donning as the reference; the new donning's rest is then
+    // compared against it. A model last calibrated from mocap needs such a reference first.
+    let rest0 = take(&p.join("rest0"), "wrist", &["--duration", "5", "--seed", "14", "--still"], false);
+    let referenced = p.join("referenced");
+    let r = referenced.to_str().unwrap();
+    let j = ok(&stretchcap(&["calibrate", m, "--rest", &rest0, "--reference", "--out", r, "--json"]));
+    assert_eq!(j["method"], "rest_reference", "{j}");
+    let by_ref = p.join("by-reference");
+    let j = ok(&stretchcap(&["calibrate", r, "--rest", &rest, "--out", by_ref.to_str().unwrap(), "--json"]));
+    assert_eq!(j["method"], "rest_baseline", "{j}");
+    let card: serde_json::Value = serde_json::from_slice(&std::fs::read(by_ref.join("model.json")).unwrap()).unwrap();
+    let methods: Vec<&str> =
+        card["calibrations"].as_array().unwrap().iter().map(|c| c["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["rest_reference", "rest_baseline"], "{card}");
+    let bm = by_mocap.to_str().unwrap();
+    let o2 = p.join("o2").to_str().unwrap().to_string();
+    refused(&stretchcap(&["calibrate", bm, "--rest", &rest, "--out", &o2]), &["labeled take", "--reference"]);
+
+    for (dir, method) in [(&by_mocap, "mocap_input_affine"), (&by_rest, "rest_baseline"), (&by_ref, "rest_reference")] {
         let e = ok(&stretchcap(&["eval", dir.to_str().unwrap(), "--session", &test, "--json"]));
         assert_eq!(e["calibrations"][0]["method"], method, "{e}");
         assert!(e["mean_mm"].as_f64().unwrap().is_finite(), "{e}");
     }
+    // The weight refits are for MLPs: a small one, refitted both ways into new models.
+    let mlp = p.join("mlp");
+    let mm = mlp.to_str().unwrap();
+    ok(&stretchcap(&["train", &train, "--hidden", "32,32", "--epochs", "6", "--out", mm, "--quiet"]));
+    let mlp_before = files(&mlp);
+    for (method, recorded) in [("output-layer", "mocap_output_layer"), ("fine-tune", "mocap_fine_tune")] {
+        let out = p.join(method);
+        let o = out.to_str().unwrap();
+        let j = ok(&stretchcap(&["calibrate", mm, "--session", &cal, "--method", method, "--out", o, "--json"]));
+        assert_eq!(j["method"], recorded, "{j}");
+        let [a, b] = [0, 1].map(|i| j["held_out_rms_mm"][i].as_f64().unwrap());
+        assert!(b <= a, "{method}: the held-out rows got worse: {a} → {b}");
+        let e = ok(&stretchcap(&["eval", o, "--session", &test, "--json"]));
+        assert_eq!(e["calibrations"][0]["method"], recorded, "{e}");
+        assert!(e["mean_mm"].as_f64().unwrap().is_finite(), "{e}");
+        refused(
+            &stretchcap(&["calibrate", m, "--session", &cal, "--method", method, "--out", o]),
+            &["refits an MLP", "linear"],
+        );
+    }
+    assert_eq!(files(&mlp), mlp_before, "a weight refit changed the input model");
+
     let plain =
         ok(&stretchcap(&["eval", m, "--session", &test, "--json", "--plot", p.join("e.svg").to_str().unwrap()]));
     assert_eq!(plain["calibrations"].as_array().map(Vec::len), Some(0), "{plain}");
@@ -102,7 +142,8 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
 }
 
 /// A short `study calibration`: its table holds the in-session row and, pooled over the new
-/// donnings, the uncalibrated, rest and per-length mocap rows, with the command first.
+/// donnings, the uncalibrated, rest and per-method, per-length mocap rows, with the command
+/// first.
 #[test]
 fn a_short_calibration_study_writes_every_case() {
     let tmp = tempfile::tempdir().unwrap();
@@ -115,14 +156,24 @@ fn a_short_calibration_study_writes_every_case() {
     assert!(table.starts_with("Made by `stretchcap study calibration --train-s 40"), "{table}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(md.with_extension("json")).unwrap()).unwrap();
-    let cases: Vec<(String, f64)> = json["rows"]
+    let cases: Vec<(String, String, f64)> = json["rows"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|r| (r["case"].as_str().unwrap().to_string(), r["seconds"].as_f64().unwrap()))
+        .map(|r| {
+            let text = |k: &str| r[k].as_str().unwrap().to_string();
+            (text("case"), text("method"), r["seconds"].as_f64().unwrap())
+        })
         .collect();
-    let want = [("in-session", 0.0), ("uncalibrated", 0.0), ("rest", 3.0), ("mocap", 5.0), ("mocap", 10.0)];
-    assert_eq!(cases, want.map(|(c, s)| (c.to_string(), s)).to_vec(), "{json}");
+    let mut want = vec![("in-session", "none", 0.0), ("uncalibrated", "none", 0.0)];
+    for rest_s in [3.0, 5.0, 10.0] {
+        want.extend([("rest", "vs-training-rows", rest_s), ("rest", "vs-reference-take", rest_s)]);
+    }
+    for method in ["input-affine", "output-layer", "fine-tune"] {
+        want.extend([("mocap", method, 5.0), ("mocap", method, 10.0)]);
+    }
+    let want: Vec<(String, String, f64)> = want.into_iter().map(|(c, m, s)| (c.into(), m.into(), s)).collect();
+    assert_eq!(cases, want, "{json}");
     for r in json["rows"].as_array().unwrap() {
         let (mean, max) = (r["mean_mm"].as_f64().unwrap(), r["max_mm"].as_f64().unwrap());
         assert!(mean > 0.0 && mean <= max, "{r}");

@@ -1,14 +1,16 @@
-//! `stretchcap calibrate MODEL (--session TAKE | --rest TAKE) --out MODEL2`: a trained model
-//! adapted to a new donning of its sheet, written as a new model directory. The correction
-//! is a per-cell affine map of the inputs folded into the model's input scaling
-//! (`stretchcap_learn::calibrate`); the weights are copied as they are, and the input
-//! model is never modified.
+//! `stretchcap calibrate MODEL (--session TAKE [--method M] | --rest TAKE) --out MODEL2`: a
+//! trained model adapted to a new donning of its sheet, written as a new model directory;
+//! the input model is never modified. A rest take and the input-affine method correct each
+//! cell's reading, folded into the model's input scaling (`stretchcap_learn::calibrate`);
+//! the output-layer and fine-tuning methods refit the MLP's weights on the labeled take
+//! (`stretchcap_learn::refit`).
 
 use std::path::{Path, PathBuf};
 
 use crate::{Context, bail};
 use stretchcap_learn::calibrate::{fit_input_affine, rest_scaling};
-use stretchcap_learn::{CalibrationMethod, CalibrationRecord};
+use stretchcap_learn::refit::{FineTune, WeightRefit, fine_tune, refit_output_layer};
+use stretchcap_learn::{CalibrationMethod, CalibrationRecord, Dataset, Regressor, Standardizer};
 use stretchcap_models::{CARD_FILE, load_model, model_dir, save_model};
 use stretchcap_stages::training_data::{load_rest_take, load_training_set};
 
@@ -19,6 +21,39 @@ use stretchcap_stages::training_data::{load_rest_take, load_training_set};
 pub const MIN_MOCAP_ROWS: usize = 20;
 /// Complete rounds a rest calibration needs at the least.
 pub const MIN_REST_ROUNDS: usize = 8;
+
+/// How a labeled take corrects the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum MocapMethod {
+    /// A gain and an offset per cell of the standardized inputs (linear or MLP).
+    InputAffine,
+    /// The MLP's output layer refitted in closed form, a ridge toward the trained one.
+    OutputLayer,
+    /// Every weight of the MLP trained further, pulled toward the trained weights and
+    /// stopped at the best held-out error.
+    FineTune,
+}
+
+impl MocapMethod {
+    /// As `--method` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MocapMethod::InputAffine => "input-affine",
+            MocapMethod::OutputLayer => "output-layer",
+            MocapMethod::FineTune => "fine-tune",
+        }
+    }
+
+    /// As the card records it.
+    pub fn recorded(self) -> CalibrationMethod {
+        match self {
+            MocapMethod::InputAffine => CalibrationMethod::MocapInputAffine,
+            MocapMethod::OutputLayer => CalibrationMethod::MocapOutputLayer,
+            MocapMethod::FineTune => CalibrationMethod::MocapFineTune,
+        }
+    }
+}
 
 /// Arguments of `calibrate`.
 #[derive(Debug, Clone)]
@@ -34,6 +69,14 @@ pub struct CalibrateSpec {
     /// of eq. 7) re-estimated against the training sessions' rest readings.
     #[cfg_attr(feature = "clap", arg(long))]
     pub rest: Option<PathBuf>,
+    /// With --rest: the take is of the donning the model already fits (the training
+    /// donning, or the one it was calibrated to). It becomes the rest reading that later
+    /// rest calibrations and live re-zeros compare against; the inputs are not changed.
+    #[cfg_attr(feature = "clap", arg(long, requires = "rest"))]
+    pub reference: bool,
+    /// How a labeled take (--session) corrects the model.
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = MocapMethod::InputAffine))]
+    pub method: MocapMethod,
     /// Seconds of the take used, from its first round [default: 20 with --session, 3 with
     /// --rest].
     #[cfg_attr(feature = "clap", arg(long))]
@@ -77,21 +120,36 @@ pub fn calibrate(spec: &CalibrateSpec) -> crate::Result<Calibrated> {
     let model_path = model_dir(&spec.model);
     check_out(&model_path, &spec.out)?;
     let mut model = load_model(&model_path)?;
-    let (record, scaling) = match (&spec.session, &spec.rest) {
-        (Some(take), None) => from_mocap(&model, take, spec.seconds.unwrap_or(20.0))?,
-        (None, Some(take)) => from_rest(&model, take, spec.seconds.unwrap_or(3.0))?,
+    let record = match (&spec.session, &spec.rest) {
+        (Some(take), None) => from_mocap(&mut model, take, spec.seconds.unwrap_or(20.0), spec.method)?,
+        (None, Some(take)) if spec.reference => rest_reference(take, spec.seconds.unwrap_or(3.0), &model)?,
+        (None, Some(take)) => {
+            let (record, scaling) = from_rest(&model, take, spec.seconds.unwrap_or(3.0))?;
+            set_scaling(&mut model, scaling)?;
+            record
+        }
         _ => bail!("give one calibration take: --session (labeled, with mocap) or --rest (the rest pose)"),
     };
-    model.regressor.set_input_scaling(scaling.clone())?;
-    model.card.regressor.inputs = scaling;
     model.card.calibrations.push(record.clone());
     save_model(&spec.out, &model.regressor, &model.card)?;
     Ok(Calibrated { dir: spec.out.clone(), record })
 }
 
-type Correction = (CalibrationRecord, stretchcap_learn::Standardizer);
+fn set_scaling(model: &mut stretchcap_models::LoadedModel, scaling: Standardizer) -> crate::Result<()> {
+    model.regressor.set_input_scaling(scaling.clone())?;
+    model.card.regressor.inputs = scaling;
+    Ok(())
+}
 
-fn from_mocap(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) -> crate::Result<Correction> {
+type Correction = (CalibrationRecord, Standardizer);
+
+/// The labeled rows of the first `seconds` of `take`, split into fitted and held-out
+/// (the last quarter), with the take's id and the span used.
+fn mocap_rows(
+    model: &stretchcap_models::LoadedModel,
+    take: &Path,
+    seconds: f64,
+) -> crate::Result<(Dataset, Dataset, String, f64, usize)> {
     let t = take.display();
     let set = load_training_set(&[take.to_path_buf()]).with_context(|| format!("reading the calibration take {t}"))?;
     model.card.check_sensor(&set.sensor).with_context(|| format!("calibrating from {t}"))?;
@@ -104,38 +162,72 @@ fn from_mocap(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64)
             rows.len()
         );
     }
-    let used = set.rows.subset(&rows);
-    let (fit, held_out) = used.split_by_time(0.25)?;
-    let f = fit_input_affine(&model.regressor, &fit, &held_out).with_context(|| format!("calibrating from {t}"))?;
-    let scaling = f.affine.fold(model.regressor.input_scaling())?;
+    let (fit, held_out) = set.rows.subset(&rows).split_by_time(0.25)?;
     let span = rows.last().map_or(0, |&i| set.host_time_ns[i] - first) as f64 * 1e-9;
-    let record = CalibrationRecord {
-        method: CalibrationMethod::MocapInputAffine,
-        take: set.sessions.first().cloned().unwrap_or_default(),
+    Ok((fit, held_out, set.sessions.first().cloned().unwrap_or_default(), span, rows.len()))
+}
+
+fn from_mocap(
+    model: &mut stretchcap_models::LoadedModel,
+    take: &Path,
+    seconds: f64,
+    method: MocapMethod,
+) -> crate::Result<CalibrationRecord> {
+    let t = take.display();
+    let (fit, held_out, take_id, span, rows) = mocap_rows(model, take, seconds)?;
+    let held_out_rms_mm = match method {
+        MocapMethod::InputAffine => {
+            let f =
+                fit_input_affine(&model.regressor, &fit, &held_out).with_context(|| format!("calibrating from {t}"))?;
+            let scaling = f.affine.fold(model.regressor.input_scaling())?;
+            set_scaling(model, scaling)?;
+            f.held_out_rms_mm
+        }
+        MocapMethod::OutputLayer | MocapMethod::FineTune => {
+            let Regressor::Mlp(mlp) = &model.regressor else {
+                bail!(
+                    "--method {} refits an MLP's weights; this is a {} model (use --method input-affine)",
+                    method.name(),
+                    model.regressor.kind().as_str()
+                );
+            };
+            let r: WeightRefit = match method {
+                MocapMethod::OutputLayer => refit_output_layer(mlp, &fit, &held_out),
+                _ => fine_tune(mlp, &fit, &held_out, FineTune::default()),
+            }
+            .with_context(|| format!("calibrating from {t}"))?;
+            let precision = model.regressor.precision();
+            model.regressor = Regressor::Mlp(r.model);
+            model.regressor.set_precision(precision)?;
+            r.held_out_rms_mm
+        }
+    };
+    Ok(CalibrationRecord {
+        method: method.recorded(),
+        take: take_id,
         take_path: t.to_string(),
         seconds: span,
-        rows: rows.len(),
-        held_out_rms_mm: Some(f.held_out_rms_mm),
+        rows,
+        held_out_rms_mm: Some(held_out_rms_mm),
         rest_cells_pf: None,
         software_version: env!("CARGO_PKG_VERSION").to_string(),
-    };
-    Ok((record, scaling))
+    })
 }
 
 fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) -> crate::Result<Correction> {
     let t = take.display();
     let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
     model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
-    if model.card.rest_cells_pf.is_none() {
-        bail!(
-            "the model's card has no rest baseline (it was trained before cards recorded one); retrain it, or calibrate from a labeled take (--session)"
-        );
-    }
     // Against the rest the model expects now: a second rest calibration corrects the
     // first, it does not stack on it.
     let Some(expected) = model.card.expected_rest_pf() else {
+        if model.card.calibrations.is_empty() {
+            bail!(
+                "the model's card has no rest baseline (it was trained before cards recorded one); give a rest take of its training donning with --reference first, or calibrate from a labeled take (--session)"
+            );
+        }
         bail!(
-            "the model was last calibrated from a labeled take, whose correction has no single rest reading to re-zero against; calibrate the uncalibrated model from the rest take instead"
+            "the model was last calibrated from a labeled take, whose correction has no single rest reading to re-zero against; give a rest take of that donning with --reference first, or calibrate the uncalibrated model"
         );
     };
     let scaling = rest_scaling(model.regressor.input_scaling(), &expected, &rest.cells_pf)
@@ -151,4 +243,25 @@ fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) 
         software_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     Ok((record, scaling))
+}
+
+/// A rest take of the donning the model fits, recorded as its rest reading.
+fn rest_reference(
+    take: &Path,
+    seconds: f64,
+    model: &stretchcap_models::LoadedModel,
+) -> crate::Result<CalibrationRecord> {
+    let t = take.display();
+    let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
+    model.card.check_sensor(&rest.sensor).with_context(|| format!("taking {t} as the rest reference"))?;
+    Ok(CalibrationRecord {
+        method: CalibrationMethod::RestReference,
+        take: rest.session_id,
+        take_path: t.to_string(),
+        seconds: rest.seconds,
+        rows: rest.rounds,
+        held_out_rms_mm: None,
+        rest_cells_pf: Some(rest.cells_pf),
+        software_version: env!("CARGO_PKG_VERSION").to_string(),
+    })
 }

@@ -1,5 +1,5 @@
-//! `stretchcap calibrate MODEL (--session TAKE | --rest TAKE) --out MODEL2`: a model adapted
-//! to a new donning.
+//! `stretchcap calibrate MODEL (--session TAKE [--method M] | --rest TAKE) --out MODEL2`: a
+//! model adapted to a new donning.
 
 use stretchcap_workflows::calibrate::{CalibrateSpec, calibrate};
 
