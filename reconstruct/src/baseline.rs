@@ -20,6 +20,11 @@
 //!   more than a warming sheet drifts on its own. So the gains are the median over the cells
 //!   of reference over reading, times each cell's own ratio to that median limited to
 //!   `max_cell_drift` either way.
+//! * A drift window whose common gain differs from the one in force by more than
+//!   `max_common_step` is not taken. A warming sheet drifts by tenths of a per cent per
+//!   kelvin; a pose held still near rest (it passes both tests above now and then) can read
+//!   several per cent off the rest. Once such gains are in force, the rounds of a true rest
+//!   no longer predict the rest and nothing corrects them; the bound keeps them out.
 
 use std::collections::VecDeque;
 
@@ -49,12 +54,16 @@ pub struct BaselineParams {
     pub still_cells_frac: f64,
     /// Largest departure of one cell's drift gain from the sheet's common one, as a fraction.
     pub max_cell_drift: f64,
+    /// Largest change of the sheet's common gain one drift window may make, as a fraction:
+    /// a window that asks for more is a pose held still near rest, not rest.
+    pub max_common_step: f64,
 }
 
 impl Default for BaselineParams {
     /// Drift tracking off; windows of 2 s and at least 8 rounds; at rest within 3 mm with
-    /// the cells' median spread within 4 %; a cell's drift within 2 % of the common one; an
-    /// update at most every 10 s; a re-zero refused beyond 5 mm of movement.
+    /// the cells' median spread within 4 %; a cell's drift within 2 % of the common one; a
+    /// window moving the common gain by at most 3 %; an update at most every 10 s; a
+    /// re-zero refused beyond 5 mm of movement.
     fn default() -> Self {
         BaselineParams {
             track_drift: false,
@@ -65,6 +74,7 @@ impl Default for BaselineParams {
             still_mm: 5.0,
             still_cells_frac: 0.04,
             max_cell_drift: 0.02,
+            max_common_step: 0.03,
         }
     }
 }
@@ -282,7 +292,15 @@ impl BaselineTracker {
                 BaselineTrigger::Reference
             }
             Some(reference) => {
-                self.gains = drift_gains(reference, &reading, self.params.max_cell_drift);
+                let gains = drift_gains(reference, &reading, self.params.max_cell_drift);
+                let step = median(&mut gains.clone()) / median(&mut self.gains.clone());
+                if (step - 1.0).abs() > self.params.max_common_step {
+                    // Not rest: the gains in force stay, and the window starts again.
+                    self.window.clear();
+                    self.rest_since_ns = None;
+                    return None;
+                }
+                self.gains = gains;
                 BaselineTrigger::Rest
             }
         };
@@ -497,6 +515,23 @@ mod tests {
         let mut passing = BaselineTracker::new(3, params, None, Some(rest.clone()));
         let swing = |k: u64| [1.0 + 0.1 * (k as f64 * std::f64::consts::PI / 20.0).sin(); 3];
         assert!((0..300).all(|k| passing.observe(k * SEC / 10, &reading(&truth, &swing(k), k), &rest).is_none()));
+        // A pose held still near rest that reads 8 % above the reference is not taken as a
+        // drift: the gains stay, and a true rest after it is still followed.
+        let mut held = BaselineTracker::new(3, params, None, Some(rest.clone()));
+        let mut seen = Vec::new();
+        for k in 0..400u64 {
+            let d = match k {
+                0..50 => [1.0; 3],
+                50..200 => [1.08; 3],
+                _ => [1.01; 3],
+            };
+            if let Some(u) = held.observe(k * SEC / 10, &reading(&truth, &d, k), &rest) {
+                seen.push((k, u.unwrap()));
+            }
+        }
+        assert!(seen.iter().all(|(k, _)| !(50..200).contains(k)), "{seen:?}");
+        let last = &seen.last().unwrap().1.gains;
+        assert!(last.iter().all(|g| (g * 1.01 - 1.0).abs() < 0.005), "{last:?}");
         // Moving, nothing is taken; off, nothing either.
         let mut off = BaselineTracker::new(3, BaselineParams::default(), None, Some(rest.clone()));
         assert!((0..100).all(|k| off.observe(k * SEC / 10, &truth, &rest).is_none()));

@@ -139,7 +139,7 @@ pub fn drift_study(a: &DriftArgs, observer: &dyn Observer) -> crate::Result<Stud
         c,
         "Baseline drift over a long take (on simulated sessions)",
         &format!(
-            "The MLP of `study sessions` (trained on donning {} of the {scenario}, seed {}; in-session error {:.2} mm) on one take of {:.0} s of the same donning (seed {}) with the world's baseline drift on, the subject back at rest for {hold_s} s every {every_s} s. Scored on the labeled rounds of its first and its last {:.0} s: as recorded, and with the live reconstructor's drift tracking (each rest moment of {} s whose every prediction lies within {} mm of the model's rest prediction re-estimates the cells' baselines; the first one sets the reference). The tracker saw {} rounds, set the reference {} time(s) and followed the drift {} times.",
+            "The MLP of `study sessions` (trained on donning {} of the {scenario}, seed {}; in-session error {:.2} mm) on one take of {:.0} s of the same donning (seed {}) with the world's baseline drift on, the subject back at rest for {hold_s} s every {every_s} s. Scored on the labeled rounds of its first and its last {:.0} s: as recorded, and with the live reconstructor's drift tracking (each rest moment of {} s whose every prediction lies within {} mm of the model's rest prediction, whose cells hold still (median spread at most {:.0} %) and whose common drift since the last one is at most {:.0} % re-estimates the cells' baselines; the first one sets the reference). The tracker saw {} rounds, set the reference {} time(s) and followed the drift {} times.",
             a.donning,
             c.seed,
             inside.mean_mm,
@@ -148,6 +148,8 @@ pub fn drift_study(a: &DriftArgs, observer: &dyn Observer) -> crate::Result<Stud
             a.part_s,
             params.window_s,
             params.near_rest_mm,
+            100.0 * params.still_cells_frac,
+            100.0 * params.max_common_step,
             frames.len(),
             counts[1],
             counts[2],
