@@ -75,7 +75,7 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
 
     let by_rest = p.join("by-rest");
     let j = ok(&stretchcap(&["calibrate", m, "--rest", &rest, "--out", by_rest.to_str().unwrap(), "--json"]));
-    assert_eq!(j["method"], "rest_baseline", "{j}");
+    assert_eq!(j["method"], "rest_common", "{j}");
     assert!(j["rows"].as_u64().unwrap() >= 8, "{j}");
 
     // A rest take of the training donning as the reference; the new donning's rest is then
@@ -86,7 +86,8 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
     let j = ok(&stretchcap(&["calibrate", m, "--rest", &rest0, "--reference", "--out", r, "--json"]));
     assert_eq!(j["method"], "rest_reference", "{j}");
     let by_ref = p.join("by-reference");
-    let j = ok(&stretchcap(&["calibrate", r, "--rest", &rest, "--out", by_ref.to_str().unwrap(), "--json"]));
+    let b = by_ref.to_str().unwrap();
+    let j = ok(&stretchcap(&["calibrate", r, "--rest", &rest, "--per-cell", "--out", b, "--json"]));
     assert_eq!(j["method"], "rest_baseline", "{j}");
     let card: serde_json::Value = serde_json::from_slice(&std::fs::read(by_ref.join("model.json")).unwrap()).unwrap();
     let methods: Vec<&str> =
@@ -96,7 +97,7 @@ fn a_model_is_calibrated_to_a_new_donning_from_mocap_or_rest_into_a_new_model() 
     let o2 = p.join("o2").to_str().unwrap().to_string();
     refused(&stretchcap(&["calibrate", bm, "--rest", &rest, "--out", &o2]), &["labeled take", "--reference"]);
 
-    for (dir, method) in [(&by_mocap, "mocap_input_affine"), (&by_rest, "rest_baseline"), (&by_ref, "rest_reference")] {
+    for (dir, method) in [(&by_mocap, "mocap_input_affine"), (&by_rest, "rest_common"), (&by_ref, "rest_reference")] {
         let e = ok(&stretchcap(&["eval", dir.to_str().unwrap(), "--session", &test, "--json"]));
         assert_eq!(e["calibrations"][0]["method"], method, "{e}");
         assert!(e["mean_mm"].as_f64().unwrap().is_finite(), "{e}");
@@ -167,7 +168,9 @@ fn a_short_calibration_study_writes_every_case() {
         .collect();
     let mut want = vec![("in-session", "none", 0.0), ("uncalibrated", "none", 0.0)];
     for rest_s in [3.0, 5.0, 10.0] {
-        want.extend([("rest", "vs-training-rows", rest_s), ("rest", "vs-reference-take", rest_s)]);
+        for method in ["per-cell-vs-training-rows", "per-cell-vs-reference-take", "common-vs-reference-take"] {
+            want.push(("rest", method, rest_s));
+        }
     }
     for method in ["input-affine", "output-layer", "fine-tune"] {
         want.extend([("mocap", method, 5.0), ("mocap", method, 10.0)]);

@@ -4,8 +4,9 @@
 //! replay, eval), and its weights are not touched.
 //!
 //! Two ways to find the correction:
-//! * from a rest take without mocap ([`rest_scaling`]): each cell's baseline `C0` (eq. 7)
-//!   re-estimated, its readings scaled by trained / new baseline;
+//! * from a rest take without mocap ([`rest_factors`], [`scaled_by`]): the baseline `C0`
+//!   (eq. 7) re-estimated, the readings scaled by trained / new baseline, the sheet's
+//!   common ratio (the default) or each cell's own;
 //! * from a short labeled take ([`fit_input_affine`]): gain and offset per cell fitted to
 //!   the take's markers through the frozen model (closed form for linear regression,
 //!   gradient descent through the network for the MLP), pulled toward no correction by a
@@ -61,25 +62,64 @@ impl InputAffine {
     }
 }
 
-/// The input standardization that first scales each cell's reading by `trained / new`
-/// (its rest capacitance when the model was trained over the one just measured), then
-/// applies `s`: eq. 7's `C = C0 (A/A0)²` with `C0` re-estimated for the new donning.
-pub fn rest_scaling(s: &Standardizer, trained_rest_pf: &[f64], new_rest_pf: &[f64]) -> Result<Standardizer> {
-    let d = s.dim();
-    if trained_rest_pf.len() != d || new_rest_pf.len() != d {
+/// How a rest calibration scales the readings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RestScaling {
+    /// Every cell by the median over the cells of `trained / new`: the sheet's common
+    /// change (its pre-stretch), which a held rest measures; one cell's own ratio also
+    /// holds the tissue's motion under it, which does not repeat from one rest to the next.
+    Common,
+    /// Each cell by its own `trained / new`.
+    PerCell,
+}
+
+/// The per-cell factors `new / trained` a rest calibration applies to the standardization
+/// (the readings are scaled by their inverse), refusing unusable rest readings.
+pub fn rest_factors(trained_rest_pf: &[f64], new_rest_pf: &[f64], how: RestScaling) -> Result<Vec<f64>> {
+    if trained_rest_pf.len() != new_rest_pf.len() {
         return Err(LearnError::Data(format!(
-            "rest readings of {} and {} cells for a model of {d} inputs",
+            "rest readings of {} and {} cells",
             trained_rest_pf.len(),
             new_rest_pf.len()
         )));
     }
-    let mut out = s.clone();
-    for j in 0..d {
-        let (t, n) = (trained_rest_pf[j], new_rest_pf[j]);
+    let mut k = Vec::with_capacity(new_rest_pf.len());
+    for (j, (&t, &n)) in trained_rest_pf.iter().zip(new_rest_pf).enumerate() {
         if !(t.is_finite() && n.is_finite() && t > 0.0 && n > 0.0) {
             return Err(LearnError::Data(format!("cell {j}: rest capacitance {n} pF against {t} pF trained")));
         }
-        let k = n / t;
+        k.push(n / t);
+    }
+    if how == RestScaling::Common {
+        let common = median(&mut k.clone());
+        k.iter_mut().for_each(|v| *v = common);
+    }
+    Ok(k)
+}
+
+/// The input standardization that first scales each cell's reading by `trained / new`
+/// (its rest capacitance when the model was trained over the one just measured), then
+/// applies `s`: eq. 7's `C = C0 (A/A0)²` with `C0` re-estimated for the new donning.
+pub fn rest_scaling(s: &Standardizer, trained_rest_pf: &[f64], new_rest_pf: &[f64]) -> Result<Standardizer> {
+    if trained_rest_pf.len() != s.dim() {
+        return Err(LearnError::Data(format!(
+            "rest readings of {} cells for a model of {} inputs",
+            trained_rest_pf.len(),
+            s.dim()
+        )));
+    }
+    scaled_by(s, &rest_factors(trained_rest_pf, new_rest_pf, RestScaling::PerCell)?)
+}
+
+/// The input standardization that first divides each cell's reading by `factors[j]` (from
+/// [`rest_factors`]), then applies `s`.
+pub fn scaled_by(s: &Standardizer, factors: &[f64]) -> Result<Standardizer> {
+    if factors.len() != s.dim() {
+        return Err(LearnError::Data(format!("{} rest factors for a model of {} inputs", factors.len(), s.dim())));
+    }
+    let mut out = s.clone();
+    for (j, &k) in factors.iter().enumerate() {
         out.mean[j] = (f64::from(s.mean[j]) * k) as f32;
         out.scale[j] = (f64::from(s.scale[j]) * k) as f32;
     }
@@ -363,6 +403,12 @@ mod tests {
             assert!((a[j] - b[j]).abs() < 1e-5, "{j}: {} vs {}", a[j], b[j]);
         }
         assert!(rest_scaling(&s, &trained, &[5.0, 0.0, 12.0]).is_err());
+        // The common scaling: every cell by the median ratio (1.02 here).
+        let k = rest_factors(&trained, &new, RestScaling::Common).unwrap();
+        assert!(k.iter().all(|v| (v - 1.02).abs() < 1e-12), "{k:?}");
+        let per_cell = rest_factors(&trained, &new, RestScaling::PerCell).unwrap();
+        let same = scaled_by(&s, &per_cell).unwrap();
+        assert_eq!(same.applied(&x_new), rescaled.applied(&x_new));
     }
 
     /// A linear model whose inputs gain and shift per cell after training: the closed form

@@ -85,6 +85,9 @@ pub enum CalibrationMethod {
     MocapFineTune,
     /// Per-cell baselines re-estimated from a take of the rest pose, without mocap.
     RestBaseline,
+    /// The sheet's common baseline change (the median over the cells) from a take of the
+    /// rest pose, without mocap.
+    RestCommon,
     /// A take of the rest pose of the donning the model now fits, recorded as the rest
     /// reading later rest calibrations and re-zeros compare against; the inputs unchanged.
     RestReference,
@@ -105,7 +108,8 @@ pub struct CalibrationRecord {
     pub rows: usize,
     /// The held-out rows' RMS coordinate error before and after, mm (mocap only).
     pub held_out_rms_mm: Option<[f64; 2]>,
-    /// The rest reading measured, pF per cell (rest only): what the model now expects at rest.
+    /// What the model now expects at rest, pF per cell (rest only): the reading measured,
+    /// or for a common scaling the earlier expectation times the sheet's common change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rest_cells_pf: Option<Vec<f64>>,
     /// The stretchcap version that calibrated.
@@ -114,12 +118,17 @@ pub struct CalibrationRecord {
 
 impl ModelCard {
     /// The rest reading the model expects, pF per cell: the last rest calibration's or rest
-    /// reference's, or the training baseline when none came after it; `None` without a baseline, or after a
-    /// mocap calibration (its per-cell correction has no single rest reading).
+    /// reference's, or the training baseline when none came after it; `None` without a
+    /// baseline, or after a mocap calibration (it has no single rest reading).
     pub fn expected_rest_pf(&self) -> Option<Vec<f64>> {
         match self.calibrations.last() {
             None => self.rest_cells_pf.clone(),
-            Some(c) if matches!(c.method, CalibrationMethod::RestBaseline | CalibrationMethod::RestReference) => {
+            Some(c)
+                if matches!(
+                    c.method,
+                    CalibrationMethod::RestBaseline | CalibrationMethod::RestCommon | CalibrationMethod::RestReference
+                ) =>
+            {
                 c.rest_cells_pf.clone()
             }
             Some(_) => None,

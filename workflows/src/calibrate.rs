@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::{Context, bail};
-use stretchcap_learn::calibrate::{fit_input_affine, rest_scaling};
+use stretchcap_learn::calibrate::{RestScaling, fit_input_affine, rest_factors, scaled_by};
 use stretchcap_learn::refit::{FineTune, WeightRefit, fine_tune, refit_output_layer};
 use stretchcap_learn::{CalibrationMethod, CalibrationRecord, Dataset, Regressor, Standardizer};
 use stretchcap_models::{CARD_FILE, load_model, model_dir, save_model};
@@ -74,6 +74,10 @@ pub struct CalibrateSpec {
     /// rest calibrations and live re-zeros compare against; the inputs are not changed.
     #[cfg_attr(feature = "clap", arg(long, requires = "rest"))]
     pub reference: bool,
+    /// With --rest: scale each cell by its own rest ratio instead of by the sheet's common
+    /// one (the median over the cells).
+    #[cfg_attr(feature = "clap", arg(long, requires = "rest", conflicts_with = "reference"))]
+    pub per_cell: bool,
     /// How a labeled take (--session) corrects the model.
     #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = MocapMethod::InputAffine))]
     pub method: MocapMethod,
@@ -124,7 +128,8 @@ pub fn calibrate(spec: &CalibrateSpec) -> crate::Result<Calibrated> {
         (Some(take), None) => from_mocap(&mut model, take, spec.seconds.unwrap_or(20.0), spec.method)?,
         (None, Some(take)) if spec.reference => rest_reference(take, spec.seconds.unwrap_or(3.0), &model)?,
         (None, Some(take)) => {
-            let (record, scaling) = from_rest(&model, take, spec.seconds.unwrap_or(3.0))?;
+            let how = if spec.per_cell { RestScaling::PerCell } else { RestScaling::Common };
+            let (record, scaling) = from_rest(&model, take, spec.seconds.unwrap_or(3.0), how)?;
             set_scaling(&mut model, scaling)?;
             record
         }
@@ -214,7 +219,12 @@ fn from_mocap(
     })
 }
 
-fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) -> crate::Result<Correction> {
+fn from_rest(
+    model: &stretchcap_models::LoadedModel,
+    take: &Path,
+    seconds: f64,
+    how: RestScaling,
+) -> crate::Result<Correction> {
     let t = take.display();
     let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
     model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
@@ -230,16 +240,21 @@ fn from_rest(model: &stretchcap_models::LoadedModel, take: &Path, seconds: f64) 
             "the model was last calibrated from a labeled take, whose correction has no single rest reading to re-zero against; give a rest take of that donning with --reference first, or calibrate the uncalibrated model"
         );
     };
-    let scaling = rest_scaling(model.regressor.input_scaling(), &expected, &rest.cells_pf)
-        .with_context(|| format!("calibrating from {t}"))?;
+    let factors = rest_factors(&expected, &rest.cells_pf, how).with_context(|| format!("calibrating from {t}"))?;
+    let scaling = scaled_by(model.regressor.input_scaling(), &factors)?;
+    // What the model now expects at rest: the reading that standardizes as `expected` did.
+    let now_expected: Vec<f64> = expected.iter().zip(&factors).map(|(e, k)| e * k).collect();
     let record = CalibrationRecord {
-        method: CalibrationMethod::RestBaseline,
+        method: match how {
+            RestScaling::Common => CalibrationMethod::RestCommon,
+            RestScaling::PerCell => CalibrationMethod::RestBaseline,
+        },
         take: rest.session_id,
         take_path: t.to_string(),
         seconds: rest.seconds,
         rows: rest.rounds,
         held_out_rms_mm: None,
-        rest_cells_pf: Some(rest.cells_pf.clone()),
+        rest_cells_pf: Some(now_expected),
         software_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     Ok((record, scaling))

@@ -46,10 +46,13 @@ pub struct CalibrationArgs {
     pub common: Common,
 }
 
-/// The rest calibration against the card's baseline: the training rows nearest rest.
-const REST_VS_ROWS: &str = "vs-training-rows";
-/// The rest calibration against a rest take of the training donning (`--reference`).
-const REST_VS_TAKE: &str = "vs-reference-take";
+/// The per-cell rest calibration against the card's baseline (the training rows nearest
+/// rest).
+const REST_VS_ROWS: &str = "per-cell-vs-training-rows";
+/// The per-cell rest calibration against a rest take of the training donning (`--reference`).
+const REST_VS_TAKE: &str = "per-cell-vs-reference-take";
+/// The common rest calibration (the default) against that rest take.
+const REST_COMMON: &str = "common-vs-reference-take";
 
 /// One case's scores on one new donning.
 struct Scored {
@@ -108,6 +111,7 @@ pub fn calibration_study(a: &CalibrationArgs, observer: &dyn Observer) -> crate:
         session: None,
         rest: Some(rest_take(0)?),
         reference: true,
+        per_cell: false,
         method: MocapMethod::InputAffine,
         seconds: Some(longest_rest),
         out: referenced.clone(),
@@ -133,6 +137,7 @@ pub fn calibration_study(a: &CalibrationArgs, observer: &dyn Observer) -> crate:
             let spec = CalibrateSpec {
                 rest: Some(rest.clone()),
                 reference: false,
+                per_cell: true,
                 seconds: Some(rest_s),
                 out: by_rows.clone(),
                 ..base.clone()
@@ -144,6 +149,12 @@ pub fn calibration_study(a: &CalibrationArgs, observer: &dyn Observer) -> crate:
             calibrate(&CalibrateSpec { model: referenced.clone(), out: by_take.clone(), ..spec.clone() })?;
             let stats = eval(&by_take)?;
             scored.push(Scored { case: "rest", method: REST_VS_TAKE, seconds: rest_s, donning, stats });
+            let common = models.join(format!("d{donning}-rest-{rest_s}s-common"));
+            let spec =
+                CalibrateSpec { model: referenced.clone(), per_cell: false, out: common.clone(), ..spec.clone() };
+            calibrate(&spec)?;
+            let stats = eval(&common)?;
+            scored.push(Scored { case: "rest", method: REST_COMMON, seconds: rest_s, donning, stats });
         }
         for &method in &a.methods {
             for &s in &a.seconds {
@@ -172,7 +183,7 @@ pub fn calibration_study(a: &CalibrationArgs, observer: &dyn Observer) -> crate:
         c,
         "Calibration to a new donning (on simulated sessions)",
         &format!(
-            "The MLP of `study sessions` (trained on donning {} of the {scenario}, seed {}) on one test take of each of {} new donnings: as trained; calibrated from the first {:?} s of a take of the rest pose after donning (no mocap; `calibrate --rest`), against the card's rest baseline (vs-training-rows: the training rows nearest rest) or against the first {longest_rest} s of a rest take of the training donning (vs-reference-take: `calibrate --rest --reference` first); and calibrated from the first {:?} s of a labeled take of the donning (seed {} + donning offset; `calibrate --session --method M` for each method M). In-session: the held-out take of the training donning. Each mean is pooled over the new donnings, frame-weighted.",
+            "The MLP of `study sessions` (trained on donning {} of the {scenario}, seed {}) on one test take of each of {} new donnings: as trained; calibrated from the first {:?} s of a take of the rest pose after donning (no mocap; `calibrate --rest`), each cell scaled by its own ratio (`--per-cell`) against the card's rest baseline (the training rows nearest rest) or against the first {longest_rest} s of a rest take of the training donning (`calibrate --rest --reference` first), or every cell by the sheet's common ratio (the default) against that rest take; and calibrated from the first {:?} s of a labeled take of the donning (seed {} + donning offset; `calibrate --session --method M` for each method M). In-session: the held-out take of the training donning. Each mean is pooled over the new donnings, frame-weighted.",
             a.donning,
             c.seed,
             a.new_donnings,
@@ -203,7 +214,7 @@ pub fn calibration_study(a: &CalibrationArgs, observer: &dyn Observer) -> crate:
     let new = format!("{}–{}", a.donning + 1, a.donning + a.new_donnings);
     let mut cases: Vec<(&str, &str, f64)> = vec![("uncalibrated", "none", 0.0)];
     for &rest_s in &a.rest_s {
-        cases.extend([("rest", REST_VS_ROWS, rest_s), ("rest", REST_VS_TAKE, rest_s)]);
+        cases.extend([("rest", REST_VS_ROWS, rest_s), ("rest", REST_VS_TAKE, rest_s), ("rest", REST_COMMON, rest_s)]);
     }
     for m in &a.methods {
         cases.extend(a.seconds.iter().map(|&s| ("mocap", m.name(), s)));
