@@ -98,22 +98,9 @@ pub fn rest_factors(trained_rest_pf: &[f64], new_rest_pf: &[f64], how: RestScali
     Ok(k)
 }
 
-/// The input standardization that first scales each cell's reading by `trained / new`
-/// (its rest capacitance when the model was trained over the one just measured), then
-/// applies `s`: eq. 7's `C = C0 (A/A0)²` with `C0` re-estimated for the new donning.
-pub fn rest_scaling(s: &Standardizer, trained_rest_pf: &[f64], new_rest_pf: &[f64]) -> Result<Standardizer> {
-    if trained_rest_pf.len() != s.dim() {
-        return Err(LearnError::Data(format!(
-            "rest readings of {} cells for a model of {} inputs",
-            trained_rest_pf.len(),
-            s.dim()
-        )));
-    }
-    scaled_by(s, &rest_factors(trained_rest_pf, new_rest_pf, RestScaling::PerCell)?)
-}
-
 /// The input standardization that first divides each cell's reading by `factors[j]` (from
-/// [`rest_factors`]), then applies `s`.
+/// [`rest_factors`]), then applies `s`: eq. 7's `C = C0 (A/A0)²` with `C0` re-estimated
+/// for the new donning.
 pub fn scaled_by(s: &Standardizer, factors: &[f64]) -> Result<Standardizer> {
     if factors.len() != s.dim() {
         return Err(LearnError::Data(format!("{} rest factors for a model of {} inputs", factors.len(), s.dim())));
@@ -193,19 +180,7 @@ pub struct AffineFit {
 /// SVR is refused.
 pub fn fit_input_affine(model: &Regressor, fit: &Dataset, held_out: &Dataset) -> Result<AffineFit> {
     let d = model.n_inputs();
-    for (name, set) in [("calibration", fit), ("held-out", held_out)] {
-        if set.n_inputs != d || set.n_outputs() != model.n_outputs() {
-            return Err(LearnError::Data(format!(
-                "{name} rows have {} cells and {} outputs; the model has {d} and {}",
-                set.n_inputs,
-                set.n_outputs(),
-                model.n_outputs()
-            )));
-        }
-        if set.is_empty() {
-            return Err(LearnError::Data(format!("no {name} rows")));
-        }
-    }
+    check_rows(d, model.n_outputs(), fit, held_out)?;
     match model {
         Regressor::Linear(m) => {
             let before = rms_mm(model, held_out)?;
@@ -235,6 +210,24 @@ pub fn fit_input_affine(model: &Regressor, fit: &Dataset, held_out: &Dataset) ->
             "calibration from a labeled take is for linear and MLP models; an SVR's kernel is not refitted".into(),
         )),
     }
+}
+
+/// Refuses calibration or held-out rows that are empty or not of a model of `d` inputs and
+/// `o` outputs.
+pub(crate) fn check_rows(d: usize, o: usize, fit: &Dataset, held_out: &Dataset) -> Result<()> {
+    for (name, set) in [("calibration", fit), ("held-out", held_out)] {
+        if set.n_inputs != d || set.n_outputs() != o {
+            return Err(LearnError::Data(format!(
+                "{name} rows have {} cells and {} outputs; the model has {d} and {o}",
+                set.n_inputs,
+                set.n_outputs()
+            )));
+        }
+        if set.is_empty() {
+            return Err(LearnError::Data(format!("no {name} rows")));
+        }
+    }
+    Ok(())
 }
 
 /// Root mean square of every marker coordinate's error (all targets), mm.
@@ -394,7 +387,7 @@ mod tests {
         let trained = [5.0, 8.0, 12.0];
         let gain = [1.07, 0.96, 1.02];
         let new: Vec<f64> = trained.iter().zip(&gain).map(|(t, g)| t * g).collect();
-        let rescaled = rest_scaling(&s, &trained, &new).unwrap();
+        let rescaled = scaled_by(&s, &rest_factors(&trained, &new, RestScaling::PerCell).unwrap()).unwrap();
         // A reading of the new donning standardizes as the trained one did.
         let x_trained = [6.0f32, 7.0, 15.0];
         let x_new: Vec<f32> = x_trained.iter().zip(&gain).map(|(x, g)| (f64::from(*x) * g) as f32).collect();
@@ -402,13 +395,10 @@ mod tests {
         for j in 0..3 {
             assert!((a[j] - b[j]).abs() < 1e-5, "{j}: {} vs {}", a[j], b[j]);
         }
-        assert!(rest_scaling(&s, &trained, &[5.0, 0.0, 12.0]).is_err());
+        assert!(rest_factors(&trained, &[5.0, 0.0, 12.0], RestScaling::PerCell).is_err());
         // The common scaling: every cell by the median ratio (1.02 here).
         let k = rest_factors(&trained, &new, RestScaling::Common).unwrap();
         assert!(k.iter().all(|v| (v - 1.02).abs() < 1e-12), "{k:?}");
-        let per_cell = rest_factors(&trained, &new, RestScaling::PerCell).unwrap();
-        let same = scaled_by(&s, &per_cell).unwrap();
-        assert_eq!(same.applied(&x_new), rescaled.applied(&x_new));
     }
 
     /// A linear model whose inputs gain and shift per cell after training: the closed form

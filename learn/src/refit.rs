@@ -234,20 +234,7 @@ fn with_net(m: &TrainedMlp, net: crate::mlp::Mlp) -> TrainedMlp {
 }
 
 fn check(m: &TrainedMlp, fit: &Dataset, held_out: &Dataset) -> Result<()> {
-    let (d, o) = (m.net.n_inputs(), m.net.n_outputs());
-    for (name, set) in [("calibration", fit), ("held-out", held_out)] {
-        if set.n_inputs != d || set.n_outputs() != o {
-            return Err(LearnError::Data(format!(
-                "{name} rows have {} cells and {} outputs; the model has {d} and {o}",
-                set.n_inputs,
-                set.n_outputs()
-            )));
-        }
-        if set.is_empty() {
-            return Err(LearnError::Data(format!("no {name} rows")));
-        }
-    }
-    Ok(())
+    crate::calibrate::check_rows(m.net.n_inputs(), m.net.n_outputs(), fit, held_out)
 }
 
 /// Root mean square of every marker coordinate's error of `m`, mm (in f32).

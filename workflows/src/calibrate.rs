@@ -219,6 +219,18 @@ fn from_mocap(
     })
 }
 
+/// The rest readings of `take`'s first `seconds`, refused for another sensor.
+fn read_rest(
+    model: &stretchcap_models::LoadedModel,
+    take: &Path,
+    seconds: f64,
+) -> crate::Result<stretchcap_stages::training_data::RestTake> {
+    let t = take.display();
+    let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
+    model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
+    Ok(rest)
+}
+
 fn from_rest(
     model: &stretchcap_models::LoadedModel,
     take: &Path,
@@ -226,8 +238,7 @@ fn from_rest(
     how: RestScaling,
 ) -> crate::Result<Correction> {
     let t = take.display();
-    let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
-    model.card.check_sensor(&rest.sensor).with_context(|| format!("calibrating from {t}"))?;
+    let rest = read_rest(model, take, seconds)?;
     // Against the rest the model expects now: a second rest calibration corrects the
     // first, it does not stack on it.
     let Some(expected) = model.card.expected_rest_pf() else {
@@ -267,8 +278,7 @@ fn rest_reference(
     model: &stretchcap_models::LoadedModel,
 ) -> crate::Result<CalibrationRecord> {
     let t = take.display();
-    let rest = load_rest_take(take, seconds, MIN_REST_ROUNDS).with_context(|| format!("reading the rest take {t}"))?;
-    model.card.check_sensor(&rest.sensor).with_context(|| format!("taking {t} as the rest reference"))?;
+    let rest = read_rest(model, take, seconds)?;
     Ok(CalibrationRecord {
         method: CalibrationMethod::RestReference,
         take: rest.session_id,
