@@ -22,7 +22,7 @@ pub use dataset::Dataset;
 pub use error::{LearnError, Result};
 pub use linear::LinearRegression;
 pub use metrics::ErrorStats;
-pub use mlp::{AdamParams, EpochReport, MlpConfig, MlpTrainer, Precision, QuantizedMlp, TrainerState};
+pub use mlp::{AdamParams, EpochReport, FoldedMlp, MlpConfig, MlpTrainer, Precision, QuantizedMlp, TrainerState};
 pub use standardize::Standardizer;
 pub use svr::{FIT_ROWS, SupportVectorRegression, SvrParams, TUNE_ROWS, default_grid};
 pub use trained::{ModelKind, Regressor, RegressorMeta, TrainedMlp, safetensors_bytes, tensors_from_bytes};

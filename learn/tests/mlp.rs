@@ -170,13 +170,12 @@ fn spread(p: &[f32]) -> f32 {
 
 #[test]
 fn folding_batch_norm_into_the_next_layer_predicts_what_the_network_does() {
-    // Widths that are not multiples of 32 exercise the padding of each layer's input.
     let (d, v) = toy(300, 0.0).split_by_time(0.2).unwrap();
     let config = MlpConfig { hidden: vec![40, 50], ..small(4, 20) };
     let Regressor::Mlp(m) = train(&d, &v, config) else { unreachable!() };
     let z = m.inputs.applied(&v.inputs);
     let plain = m.net.predict_standardized(&z).unwrap();
-    let folded = stretchcap_learn::QuantizedMlp::folded_f32(&m.net).unwrap().predict_standardized(&z).unwrap();
+    let folded = stretchcap_learn::FoldedMlp::new(&m.net).unwrap().predict_standardized(&z).unwrap();
     let worst = plain.iter().zip(&folded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
     assert!(worst < 1e-4 * spread(&plain).max(1.0), "folded differs by {worst}");
 }

@@ -10,7 +10,7 @@ mod train;
 
 pub use adam::{Adam, AdamParams};
 pub use network::Mlp;
-pub use quantized::{Precision, QuantizedMlp};
+pub use quantized::{FoldedMlp, Precision, QuantizedMlp};
 pub use train::{EpochReport, MlpTrainer, TrainerState};
 
 use serde::{Deserialize, Serialize};
