@@ -71,10 +71,11 @@ fn top_eigenvector_qcp(n: &[[f64; 4]; 4], frobenius2: f64, det_s: f64) -> Option
         row[i] -= lambda;
     }
     // Column j of adj(a) is the cofactors of row j (a is symmetric).
+    let cofactors = Cofactors::new(&a);
     let mut best = [0.0; 4];
     let mut best_norm = 0.0;
     for j in 0..4 {
-        let col: [f64; 4] = [0, 1, 2, 3].map(|i| cofactor(&a, j, i));
+        let col: [f64; 4] = [0, 1, 2, 3].map(|i| cofactors.get(j, i));
         let norm: f64 = col.iter().map(|x| x * x).sum();
         if norm > best_norm {
             (best, best_norm) = (col, norm);
@@ -90,19 +91,64 @@ fn top_eigenvector_qcp(n: &[[f64; 4]; 4], frobenius2: f64, det_s: f64) -> Option
     Some(best.map(|x| x / norm))
 }
 
-/// The cofactor `(-1)^(r+c) · M_rc` of the 4 × 4 `a`.
-fn cofactor(a: &[[f64; 4]; 4], r: usize, c: usize) -> f64 {
-    const OTHERS: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
-    let (rows, cols) = (OTHERS[r], OTHERS[c]);
-    let m = |i: usize, j: usize| a[rows[i]][cols[j]];
-    let minor = m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1)) - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
-        + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0));
-    if (r + c).is_multiple_of(2) { minor } else { -minor }
+/// Every cofactor of a 4 × 4 matrix from its twelve 2 × 2 minors: those of rows 0–1 and of
+/// rows 2–3 for each pair of columns, which every 3 × 3 minor shares (expanded along the row
+/// left over). Sharing them takes a third of the multiplications of sixteen separate 3 × 3
+/// determinants, on the live path's hottest small function.
+struct Cofactors {
+    a: [[f64; 4]; 4],
+    upper: [f64; 6],
+    lower: [f64; 6],
+}
+
+/// The index of the column pair `i < j` among `(0,1), (0,2), (0,3), (1,2), (1,3), (2,3)`.
+#[inline(always)]
+const fn pair(i: usize, j: usize) -> usize {
+    match (i, j) {
+        (0, 1) => 0,
+        (0, 2) => 1,
+        (0, 3) => 2,
+        (1, 2) => 3,
+        (1, 3) => 4,
+        _ => 5,
+    }
+}
+
+/// The three columns other than `c`, in order.
+const OTHERS: [[usize; 3]; 4] = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
+
+impl Cofactors {
+    #[inline(always)]
+    fn new(a: &[[f64; 4]; 4]) -> Cofactors {
+        const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+        let minor = |r: usize, (i, j): (usize, usize)| a[r][i] * a[r + 1][j] - a[r][j] * a[r + 1][i];
+        Cofactors { a: *a, upper: PAIRS.map(|p| minor(0, p)), lower: PAIRS.map(|p| minor(2, p)) }
+    }
+
+    /// `(-1)^(r+c) · M_rc`.
+    #[inline(always)]
+    fn get(&self, r: usize, c: usize) -> f64 {
+        let [k0, k1, k2] = OTHERS[c];
+        // Rows 0 and 1 leave rows 2–3 whole (expand along the other of 0, 1); rows 2 and 3
+        // leave rows 0–1 whole (expand along the other of 2, 3).
+        let (row, minors) = match r {
+            0 => (1, &self.lower),
+            1 => (0, &self.lower),
+            2 => (3, &self.upper),
+            _ => (2, &self.upper),
+        };
+        let x = &self.a[row];
+        let m = x[k0] * minors[pair(k1, k2)] - x[k1] * minors[pair(k0, k2)] + x[k2] * minors[pair(k0, k1)];
+        // Rows 0 and 1 expand along the top row of the 3 × 3 minor (+), rows 2 and 3 along
+        // its bottom row (also + for a 3 × 3); the checkerboard sign comes last.
+        if (r + c).is_multiple_of(2) { m } else { -m }
+    }
 }
 
 /// The determinant of the 4 × 4 `a`, by its first row's cofactors.
 fn det4(a: &[[f64; 4]; 4]) -> f64 {
-    (0..4).map(|c| a[0][c] * cofactor(a, 0, c)).sum()
+    let c = Cofactors::new(a);
+    (0..4).map(|j| a[0][j] * c.get(0, j)).sum()
 }
 
 /// The unit eigenvector of the largest eigenvalue of the symmetric `a` (destroyed): cyclic

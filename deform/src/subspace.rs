@@ -31,6 +31,12 @@ use crate::rotation::{M3, best_rotation};
 use crate::trimesh::sub;
 use crate::{DeformError, TriMesh, procrustes};
 
+/// Vertices [`SubspaceArap::positions`] blends at a time: its `W T'` tile (24 KB of f32)
+/// stays in the first-level cache between its product and its blend, where the whole
+/// mesh's (340 KB for 7,071 vertices) went out to the last level, after a large model's
+/// weights had streamed through, and came back slowly.
+const POSITIONS_TILE: usize = 512;
+
 /// Most KKT factorizations kept per model.
 const CACHE_CAPACITY: usize = 512;
 
@@ -93,11 +99,18 @@ pub struct SubspaceArap {
     /// The handle vertices, in column order of the coordinates.
     handles: Vec<u32>,
     rest: Vec<[f64; 3]>,
+    /// The rest positions by coordinate (`rest_by_axis[k][i]` = `rest[i][k]`) in f32, so
+    /// the blend of [`SubspaceArap::positions`] runs down whole columns.
+    rest_by_axis: [Vec<f32>; 3],
+    /// The biharmonic coordinates `W` (vertices × handles) in f32, for
+    /// [`SubspaceArap::positions`].
+    weights: Mat<f32>,
     /// The biharmonic coordinates transposed, `Wᵀ` (handles × vertices): column `i` is
-    /// vertex `i`'s weights, as [`SubspaceArap::positions`] multiplies them.
+    /// vertex `i`'s weights, as [`SubspaceArap::vertex_positions`] reads them.
     weights_t: Mat<f64>,
-    /// `M` (12 × vertices), kept between frames so a frame allocates no large buffer.
-    blended: std::cell::RefCell<Mat<f64>>,
+    /// `W T'` and the three coordinate columns of the result for one tile of
+    /// [`POSITIONS_TILE`] vertices, kept between frames.
+    blended: std::cell::RefCell<(Mat<f32>, [Vec<f32>; 3])>,
     q: Mat<f64>,
     /// Every cluster's `K_c` stacked: rows `3c..3c + 3` are cluster `c`'s (3·clusters ×
     /// 4·handles), so each iteration's `S_c = K_c T` and `Σ K_cᵀ R_cᵀ` are one product each.
@@ -184,7 +197,12 @@ impl SubspaceArap {
         Ok(SubspaceArap {
             handles: coordinates.handles,
             rest: mesh.vertices.clone(),
-            blended: std::cell::RefCell::new(Mat::zeros(12, n)),
+            rest_by_axis: [0, 1, 2].map(|k| p.iter().map(|v| v[k] as f32).collect()),
+            blended: std::cell::RefCell::new((
+                Mat::zeros(POSITIONS_TILE, 12),
+                [0, 1, 2].map(|_| vec![0.0; POSITIONS_TILE]),
+            )),
+            weights: Mat::from_fn(n, m, |i, j| w[(i, j)] as f32),
             weights_t,
             q,
             k_t: k.transpose().to_owned(),
@@ -211,19 +229,40 @@ impl SubspaceArap {
     /// Every vertex's position under `transforms`: `B T`, computed as `x_i = [p_iᵀ 1] M_i`
     /// with `M_i = Σ_j W_ij T'_j` (`W` the coordinates; `T'_j` handle `j`'s 4 × 3 transform
     /// as a row of 12): the same sums as `B T` in another order, reading `W` (a quarter of
-    /// `B`'s bytes, so that it stays in cache beside a large model's weights).
+    /// `B`'s bytes, so that it stays in cache beside a large model's weights). `M` is one
+    /// product `W T'` (vertices × 12), and each coordinate of the result a pass down four of
+    /// its columns, which the compiler vectorizes across vertices, a tile of vertices at a time. Both run in f32: twice
+    /// the lanes of f64 and half the bytes, for positions within about 1e-5 of the f64 sums
+    /// on a sheet of 100 mm (test `subspace_positions_are_the_basis_times_the_transforms`).
     pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
-        let t = self.transform_matrix(transforms);
-        let mut blended = self.blended.borrow_mut();
-        faer::linalg::matmul::matmul(
-            blended.as_mut(),
-            faer::Accum::Replace,
-            t.as_ref(),
-            self.weights_t.as_ref(),
-            1.0,
-            faer::Par::Seq,
-        );
-        self.rest.iter().enumerate().map(|(i, &p)| apply(p, blended.col_as_slice(i))).collect()
+        let t64 = self.transform_matrix(transforms);
+        let t = Mat::from_fn(t64.nrows(), t64.ncols(), |r, c| t64[(r, c)] as f32);
+        let mut scratch = self.blended.borrow_mut();
+        let (blended, axes) = &mut *scratch;
+        let n = self.rest.len();
+        let mut out = Vec::with_capacity(n);
+        for start in (0..n).step_by(POSITIONS_TILE) {
+            let len = POSITIONS_TILE.min(n - start);
+            faer::linalg::matmul::matmul(
+                blended.as_mut().subrows_mut(0, len),
+                faer::Accum::Replace,
+                self.weights.as_ref().subrows(start, len),
+                t.transpose(),
+                1.0,
+                faer::Par::Seq,
+            );
+            // Slices of one known length, so the loop below carries no bounds checks.
+            let [p0, p1, p2] = [0, 1, 2].map(|k| &self.rest_by_axis[k][start..start + len]);
+            for (c, axis) in axes.iter_mut().enumerate() {
+                let [m0, m1, m2, m3] = [c, 3 + c, 6 + c, 9 + c].map(|k| &blended.col_as_slice(k)[..len]);
+                for (i, x) in axis[..len].iter_mut().enumerate() {
+                    *x = p0[i] * m0[i] + p1[i] * m1[i] + p2[i] * m2[i] + m3[i];
+                }
+            }
+            let [x, y, z] = [0, 1, 2].map(|c| &axes[c][..len]);
+            out.extend(x.iter().zip(y).zip(z).map(|((&x, &y), &z)| [f64::from(x), f64::from(y), f64::from(z)]));
+        }
+        out
     }
 
     /// The positions of some `vertices` only (e.g. the marker vertices), cheaper than all.

@@ -93,9 +93,20 @@ fn subspace_arap_meets_its_constraints_with_any_subset_and_reproduces_rigid_moti
         .map(|h| HandleTarget { handle: h, position: g.apply(mesh.vertices[s.marker_vertices[h] as usize]) })
         .collect();
     let sol = model.solve(&targets, None, 3).unwrap();
+    // The dense positions are blended in f32 (`SubspaceArap::positions`): within a
+    // millionth of the coordinates' size.
     let x = model.positions(&sol.transforms);
+    let size = mesh.vertices.iter().map(|p| dist(g.apply(*p), [0.0; 3])).fold(0.0, f64::max);
     let worst = x.iter().zip(&mesh.vertices).map(|(x, p)| dist(*x, g.apply(*p))).fold(0.0, f64::max);
-    assert!(worst < 1e-6, "rigid motion reproduced within {worst} mm");
+    assert!(worst < 1e-6 * size, "rigid motion reproduced within {worst} mm (coordinates up to {size} mm)");
+    let x = model.vertex_positions(&sol.transforms, &s.marker_vertices);
+    let worst = s
+        .marker_vertices
+        .iter()
+        .zip(&x)
+        .map(|(&v, x)| dist(*x, g.apply(mesh.vertices[v as usize])))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "rigid motion of the markers reproduced within {worst} mm");
     // Half the markers constrained (as when the rest are occluded): constraints met, the
     // energy never rises, and the set's KKT system is cached.
     let bent = bent_pose(&s);
@@ -114,7 +125,7 @@ fn subspace_arap_meets_its_constraints_with_any_subset_and_reproduces_rigid_moti
     let all = model.positions(&sol.transforms);
     assert_eq!(all.len(), mesh.len());
     for (h, &v) in s.marker_vertices.iter().enumerate() {
-        assert!(dist(all[v as usize], x[h]) < 1e-9);
+        assert!(dist(all[v as usize], x[h]) < 1e-4);
     }
     assert!(!model.solve(&half, Some(&sol.transforms), 1).unwrap().factored);
     // As-similar-as-possible (clusters may scale): the same guarantees.
@@ -193,8 +204,22 @@ fn subspace_positions_are_the_basis_times_the_transforms() {
         });
         worst = worst.max(dist(x[i], direct));
     }
-    assert!(worst < 1e-9, "positions differ from B T by {worst} mm");
+    // `positions` blends in f32 (the live path's mesh); `vertex_positions` in f64.
+    assert!(worst < 1e-4, "positions differ from B T by {worst} mm");
     for (h, &v) in s.marker_vertices.iter().enumerate() {
-        assert!(dist(picked[h], x[v as usize]) < 1e-9, "marker {h}");
+        let p = mesh.vertices[v as usize];
+        let direct: [f64; 3] = [0, 1, 2].map(|c| {
+            (0..m)
+                .map(|j| {
+                    w[(v as usize, j)]
+                        * (p[0] * t[(4 * j, c)]
+                            + p[1] * t[(4 * j + 1, c)]
+                            + p[2] * t[(4 * j + 2, c)]
+                            + t[(4 * j + 3, c)])
+                })
+                .sum()
+        });
+        assert!(dist(picked[h], direct) < 1e-9, "marker {h}");
+        assert!(dist(picked[h], x[v as usize]) < 1e-4, "marker {h}");
     }
 }
