@@ -23,10 +23,13 @@ pub(crate) fn best_rotation(s: &M3) -> M3 {
         [szx - sxz, sxy + syx, syy - sxx - szz, syz + szy],
         [sxy - syx, szx + sxz, syz + szy, szz - sxx - syy],
     ];
-    if !n.iter().flatten().all(|x| x.is_finite()) {
+    // One test for every entry: the squares' sum is finite only if each entry of `s` is
+    // (and small enough that `n`'s sums of them are too). Testing `n`'s sixteen entries
+    // one by one took 7 % of the live mesh step.
+    let frobenius2: f64 = s.iter().flatten().map(|x| x * x).sum();
+    if !frobenius2.is_finite() {
         return IDENTITY;
     }
-    let frobenius2: f64 = s.iter().flatten().map(|x| x * x).sum();
     let q = top_eigenvector_qcp(&n, frobenius2, det(s)).unwrap_or_else(|| top_eigenvector(&mut n));
     let [w, x, y, z] = q;
     [
@@ -70,12 +73,9 @@ fn top_eigenvector_qcp(n: &[[f64; 4]; 4], frobenius2: f64, det_s: f64) -> Option
     for (i, row) in a.iter_mut().enumerate() {
         row[i] -= lambda;
     }
-    // Column j of adj(a) is the cofactors of row j (a is symmetric).
-    let cofactors = Cofactors::new(&a);
     let mut best = [0.0; 4];
     let mut best_norm = 0.0;
-    for j in 0..4 {
-        let col: [f64; 4] = [0, 1, 2, 3].map(|i| cofactors.get(j, i));
+    for col in Cofactors::new(&a).columns() {
         let norm: f64 = col.iter().map(|x| x * x).sum();
         if norm > best_norm {
             (best, best_norm) = (col, norm);
@@ -125,13 +125,14 @@ impl Cofactors {
         Cofactors { a: *a, upper: PAIRS.map(|p| minor(0, p)), lower: PAIRS.map(|p| minor(2, p)) }
     }
 
-    /// `(-1)^(r+c) · M_rc`.
+    /// `(-1)^(R+C) · M_RC`; `R` and `C` are constants so that the row and column lists fold
+    /// away (through a closure over run-time indices they took 7 % of the live mesh step).
     #[inline(always)]
-    fn get(&self, r: usize, c: usize) -> f64 {
-        let [k0, k1, k2] = OTHERS[c];
+    fn get<const R: usize, const C: usize>(&self) -> f64 {
+        let [k0, k1, k2] = OTHERS[C];
         // Rows 0 and 1 leave rows 2–3 whole (expand along the other of 0, 1); rows 2 and 3
         // leave rows 0–1 whole (expand along the other of 2, 3).
-        let (row, minors) = match r {
+        let (row, minors) = match R {
             0 => (1, &self.lower),
             1 => (0, &self.lower),
             2 => (3, &self.upper),
@@ -141,14 +142,26 @@ impl Cofactors {
         let m = x[k0] * minors[pair(k1, k2)] - x[k1] * minors[pair(k0, k2)] + x[k2] * minors[pair(k0, k1)];
         // Rows 0 and 1 expand along the top row of the 3 × 3 minor (+), rows 2 and 3 along
         // its bottom row (also + for a 3 × 3); the checkerboard sign comes last.
-        if (r + c).is_multiple_of(2) { m } else { -m }
+        if (R + C).is_multiple_of(2) { m } else { -m }
+    }
+
+    /// Column `J` of the adjugate: row `J`'s cofactors (the matrix is symmetric).
+    #[inline(always)]
+    fn column<const J: usize>(&self) -> [f64; 4] {
+        [self.get::<J, 0>(), self.get::<J, 1>(), self.get::<J, 2>(), self.get::<J, 3>()]
+    }
+
+    /// The adjugate's four columns.
+    #[inline(always)]
+    fn columns(&self) -> [[f64; 4]; 4] {
+        [self.column::<0>(), self.column::<1>(), self.column::<2>(), self.column::<3>()]
     }
 }
 
 /// The determinant of the 4 × 4 `a`, by its first row's cofactors.
 fn det4(a: &[[f64; 4]; 4]) -> f64 {
-    let c = Cofactors::new(a);
-    (0..4).map(|j| a[0][j] * c.get(0, j)).sum()
+    let c = Cofactors::new(a).column::<0>();
+    a[0][0] * c[0] + a[0][1] * c[1] + a[0][2] * c[2] + a[0][3] * c[3]
 }
 
 /// The unit eigenvector of the largest eigenvalue of the symmetric `a` (destroyed): cyclic

@@ -242,10 +242,11 @@ impl QuantizedMlp {
     pub fn predict_standardized(&self, inputs: &[f32]) -> Result<Vec<f32>> {
         let rows = super::whole_rows(inputs.len(), self.n_inputs)?;
         let arch = Arch::new();
-        // The whole prediction runs on one of the pool's threads: called from outside the
-        // pool, each parallel layer would otherwise put the caller to sleep and wake it
-        // again, a wake-up per layer instead of one per call.
-        rayon::scope(|_| {
+        // With a layer to split, the whole prediction runs on one of the pool's threads:
+        // called from outside the pool, each parallel layer would otherwise put the caller
+        // to sleep and wake it again, a wake-up per layer instead of one per call. A network
+        // of small layers runs where it is called.
+        let run = || {
             let mut scratch = Vec::new();
             let mut out = Vec::with_capacity(rows * self.layers.last().map_or(0, |l| l.n_out));
             for r in 0..rows {
@@ -259,7 +260,8 @@ impl QuantizedMlp {
                 out.extend(h);
             }
             Ok(out)
-        })
+        };
+        if self.layers.iter().any(|l| l.n_in * l.n_out >= PARALLEL_MACS) { rayon::scope(|_| run()) } else { run() }
     }
 }
 
