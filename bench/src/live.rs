@@ -69,6 +69,9 @@ pub struct LiveModel {
     pub deform_ms_median: f64,
     /// Prediction + deformation, ms.
     pub total_ms: TotalMs,
+    /// The largest distance of a vertex of the live (f32-blended) mesh from the same
+    /// transforms blended in f64, over [`MESH_CHECKS`] frames after the timed ones, mm.
+    pub mesh_f32_max_mm: f64,
 }
 
 /// Quantiles of a frame's total time, ms.
@@ -100,6 +103,13 @@ pub struct Args {
     /// The precisions each MLP is timed in.
     #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', default_value = "f32,q8"))]
     precisions: Vec<Precision>,
+}
+
+/// Frames whose mesh is checked against the f64 blend.
+const MESH_CHECKS: usize = 30;
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 fn ms(d: std::time::Duration) -> f64 {
@@ -179,6 +189,7 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
             let mut r =
                 Reconstructor::new(shared.clone(), &model.mesh, &model.marker_vertices, ReconstructParams::default())?;
             let (mut predict, mut deform, mut total) = (Vec::new(), Vec::new(), Vec::new());
+            let mut mesh_f32_max_mm = 0.0f64;
             for i in 0..a.frames + 10 {
                 let row: Vec<f64> = data.input(rng.random_range(0..data.len())).iter().map(|&c| f64::from(c)).collect();
                 let t = Instant::now();
@@ -191,6 +202,16 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
                     predict.push(ms(tp));
                     deform.push(ms(tt - tp));
                     total.push(ms(tt));
+                }
+            }
+            // After the timed frames, so that the f64 blend's reads do not cool the caches
+            // of the frames timed.
+            for _ in 0..MESH_CHECKS {
+                let row: Vec<f64> = data.input(rng.random_range(0..data.len())).iter().map(|&c| f64::from(c)).collect();
+                let v = r.deform(&r.predict(&row)?)?;
+                if let Some(exact) = r.exact_mesh() {
+                    let worst = v.iter().zip(&exact).map(|(a, b)| dist(*a, *b)).fold(0.0, f64::max);
+                    mesh_f32_max_mm = mesh_f32_max_mm.max(worst);
                 }
             }
             drop(r);
@@ -221,6 +242,7 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
                     p99: quantile(&total, 0.99),
                     max: total.last().copied().unwrap_or(f64::NAN),
                 },
+                mesh_f32_max_mm,
             });
         }
     }
@@ -256,13 +278,13 @@ impl Table for LiveFigures {
         );
         row!(
             out,
-            "| model | weights (MB) | floor from DRAM / from cache (ms) | predict median (ms) | of the DRAM floor | deform median (ms) | total median / p90 / p99 / max (ms) |"
+            "| model | weights (MB) | floor from DRAM / from cache (ms) | predict median (ms) | of the DRAM floor | deform median (ms) | total median / p90 / p99 / max (ms) | mesh f32 − f64, max (mm) |"
         );
-        row!(out, "|---|---:|---:|---:|---:|---:|---|");
+        row!(out, "|---|---:|---:|---:|---:|---:|---|---:|");
         for m in &self.models {
             row!(
                 out,
-                "| {} | {:.2} | {:.3} / {:.3} | {:.3} | {:.1}× | {:.2} | {:.2} / {:.2} / {:.2} / {:.2} |",
+                "| {} | {:.2} | {:.3} / {:.3} | {:.3} | {:.1}× | {:.2} | {:.2} / {:.2} / {:.2} / {:.2} | {:.1e} |",
                 m.name,
                 m.weights_mb,
                 m.floor_dram_ms,
@@ -273,7 +295,8 @@ impl Table for LiveFigures {
                 m.total_ms.median,
                 m.total_ms.p90,
                 m.total_ms.p99,
-                m.total_ms.max
+                m.total_ms.max,
+                m.mesh_f32_max_mm
             );
         }
         Ok(())

@@ -166,6 +166,14 @@ impl Reconstructor {
         Ok(vertices)
     }
 
+    /// The last frame's mesh with every vertex blended in f64
+    /// ([`SubspaceArap::vertex_positions`]), against which `bench live` measures what the
+    /// f32 blend of [`Reconstructor::deform`] costs; `None` before the first frame.
+    pub fn exact_mesh(&self) -> Option<Vec<[f64; 3]>> {
+        let all: Vec<u32> = (0..self.vertices as u32).collect();
+        self.previous.as_ref().map(|t| self.model.vertex_positions(t, &all))
+    }
+
     /// Forgets the warm start (after a board reset or a long gap), so the next frame
     /// starts from the rest mesh.
     pub fn reset(&mut self) {

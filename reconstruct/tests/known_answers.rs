@@ -86,9 +86,10 @@ fn markers_pulled_apart_stretch_the_mesh_between_them_and_warm_starts_repeat() {
         })
         .collect();
     let first = a.deform(&pulled).unwrap();
+    // The dense mesh is blended in f32: within a millionth of its ~80 mm coordinates.
     for (i, &m) in markers.iter().enumerate() {
         let d = first[m as usize];
-        assert!((0..3).all(|k| (d[k] - pulled[i][k]).abs() < 1e-6), "marker {m} not at its target");
+        assert!((0..3).all(|k| (d[k] - pulled[i][k]).abs() < 1e-4), "marker {m} not at its target: {d:?}");
     }
     let spread = |v: &[[f64; 3]]| v.iter().map(|p| (p[0] - 35.0).abs()).sum::<f64>();
     assert!(spread(&first) > spread(&mesh.vertices), "the mesh did not widen");

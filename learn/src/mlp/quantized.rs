@@ -77,10 +77,11 @@ struct Layer {
     n_out: usize,
 }
 
-/// Output rows one thread takes at a time; layers of fewer multiplies than
-/// [`PARALLEL_MACS`] run on the calling thread, where the pool's wake-up would cost more
-/// than it saves.
+/// Output rows one thread takes at a time.
 const ROWS_PER_TASK: usize = 128;
+
+/// Layers of fewer multiplies than this run on the calling thread, where the pool's
+/// wake-up would cost more than splitting saves.
 const PARALLEL_MACS: usize = 1 << 18;
 
 /// The MLP folded and quantized for batch-1 prediction on standardized inputs.
