@@ -24,8 +24,7 @@ pub(crate) fn best_rotation(s: &M3) -> M3 {
         [sxy - syx, szx + sxz, syz + szy, szz - sxx - syy],
     ];
     // One test for every entry: the squares' sum is finite only if each entry of `s` is
-    // (and small enough that `n`'s sums of them are too). Testing `n`'s sixteen entries
-    // one by one took 7 % of the live mesh step.
+    // (and small enough that `n`'s sums of them are too).
     let frobenius2: f64 = s.iter().flatten().map(|x| x * x).sum();
     if !frobenius2.is_finite() {
         return IDENTITY;

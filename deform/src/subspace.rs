@@ -33,8 +33,8 @@ use crate::{DeformError, TriMesh, procrustes};
 
 /// Vertices [`SubspaceArap::positions`] blends at a time: its `W T'` tile (24 KB of f32)
 /// stays in the first-level cache between its product and its blend, where the whole
-/// mesh's (340 KB for 7,071 vertices) went out to the last level, after a large model's
-/// weights had streamed through, and came back slowly.
+/// mesh's (340 KB for 7,071 vertices) would not. What this saved was within this VM's
+/// noise; it costs nothing and keeps the scratch small.
 const POSITIONS_TILE: usize = 512;
 
 /// Most KKT factorizations kept per model.
@@ -231,9 +231,10 @@ impl SubspaceArap {
     /// as a row of 12): the same sums as `B T` in another order, reading `W` (a quarter of
     /// `B`'s bytes, so that it stays in cache beside a large model's weights). `M` is one
     /// product `W T'` (vertices × 12), and each coordinate of the result a pass down four of
-    /// its columns, which the compiler vectorizes across vertices, a tile of vertices at a time. Both run in f32: twice
-    /// the lanes of f64 and half the bytes, for positions within about 1e-5 of the f64 sums
-    /// on a sheet of 100 mm (test `subspace_positions_are_the_basis_times_the_transforms`).
+    /// its columns, which the compiler vectorizes across vertices, a tile at a time. Both
+    /// run in f32 (twice the lanes of f64, half the bytes): positions within a millionth of
+    /// the coordinates' size of the f64 sums, at most 2.3e-4 mm on `bench live`'s frames.
+    /// [`SubspaceArap::vertex_positions`] stays in f64.
     pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
         let t64 = self.transform_matrix(transforms);
         let t = Mat::from_fn(t64.nrows(), t64.ncols(), |r, c| t64[(r, c)] as f32);
