@@ -236,8 +236,7 @@ impl SubspaceArap {
     /// the coordinates' size of the f64 sums, at most 2.3e-4 mm on `bench live`'s frames.
     /// [`SubspaceArap::vertex_positions`] stays in f64.
     pub fn positions(&self, transforms: &Mat<f64>) -> Vec<[f64; 3]> {
-        let t64 = self.transform_matrix(transforms);
-        let t = Mat::from_fn(t64.nrows(), t64.ncols(), |r, c| t64[(r, c)] as f32);
+        let t = Mat::from_fn(12, self.handles.len(), |c, j| transforms[(4 * j + c / 3, c % 3)] as f32);
         let mut scratch = self.blended.borrow_mut();
         let (blended, axes) = &mut *scratch;
         let n = self.rest.len();

@@ -252,17 +252,15 @@ impl QuantizedMlp {
             let mut out = Vec::with_capacity(rows * self.layers.last().map_or(0, |l| l.n_out));
             for r in 0..rows {
                 let mut h = inputs[r * self.n_inputs..(r + 1) * self.n_inputs].to_vec();
+                // The fold keeps every layer's width the next one's input (`fold`).
                 for (i, l) in self.layers.iter().enumerate() {
-                    if h.len() != l.n_in {
-                        return Err(LearnError::Data(format!("layer {i} reads {} values, got {}", l.n_in, h.len())));
-                    }
                     h = l.forward(arch, &h, i + 1 < self.layers.len(), &mut scratch);
                 }
                 out.extend(h);
             }
-            Ok(out)
+            out
         };
-        if self.layers.iter().any(|l| l.n_in * l.n_out >= PARALLEL_MACS) { rayon::scope(|_| run()) } else { run() }
+        Ok(if self.layers.iter().any(|l| l.n_in * l.n_out >= PARALLEL_MACS) { rayon::scope(|_| run()) } else { run() })
     }
 }
 
