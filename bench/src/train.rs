@@ -1,6 +1,7 @@
-//! `stretchcap bench train`: the paper-size MLP's training step (forward + backward, then
-//! the optimizer, timed apart; the fused Adam against candle-nn's AdamW), its epoch, and
-//! batch-1 inference latency, on a synthetic set of the paper's wrist size.
+//! `stretchcap bench train`: the paper-size MLP's training step (forward + backward as the
+//! trainer takes it and through candle's autograd, then the optimizer, timed apart; the
+//! fused Adam against candle-nn's AdamW), its epoch, and batch-1 inference latency, on a
+//! synthetic set of the paper's wrist size.
 
 use std::time::Instant;
 
@@ -33,8 +34,11 @@ pub struct TrainFigures {
     pub threads: usize,
     /// Steps timed.
     pub steps: usize,
-    /// Forward + backward of one batch, ms (median).
+    /// Forward + backward of one batch as the trainer takes it (fused blocks, gradients by
+    /// hand), ms (median).
     pub forward_backward_ms: f64,
+    /// The same through candle's autograd and candle-nn's `BatchNorm`, ms (median).
+    pub autograd_forward_backward_ms: f64,
     /// The fused Adam update, ms (median).
     pub fused_adam_ms: f64,
     /// candle-nn's AdamW update, ms (median), for comparison.
@@ -128,10 +132,16 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<TrainFigures> {
         },
     )?;
     let (mut fb, mut opt_fused, mut opt_candle) = (Vec::new(), Vec::new(), Vec::new());
+    let ones = vec![1.0f32; target.len()];
+    let mut autograd = Vec::new();
     for i in 0..a.steps + 1 {
+        // candle's autograd of the same loss, for comparison (its gradients are not used).
         let t = Instant::now();
-        let loss = (net.forward(&x, true)? - &y)?.sqr()?.mean_all()?;
-        let grads = loss.backward()?;
+        let loss = ((net.forward(&x, true)? - &y)?.sqr()?.sum_all()? / target.len() as f64)?;
+        std::hint::black_box(loss.backward()?);
+        let t_autograd = t.elapsed();
+        let t = Instant::now();
+        let (_, grads) = net.loss_and_gradients(&x, &target, &ones)?;
         let t_fb = t.elapsed();
         let t = Instant::now();
         fused.step(&grads)?;
@@ -140,6 +150,7 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<TrainFigures> {
         candle.step(&grads)?;
         let t_candle = t.elapsed();
         if i > 0 {
+            autograd.push(ms(t_autograd));
             fb.push(ms(t_fb));
             opt_fused.push(ms(t_fused));
             opt_candle.push(ms(t_candle));
@@ -179,6 +190,7 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<TrainFigures> {
         threads: rayon::current_num_threads(),
         steps: a.steps,
         forward_backward_ms: median(fb),
+        autograd_forward_backward_ms: median(autograd),
         fused_adam_ms: median(opt_fused),
         candle_adamw_ms: median(opt_candle),
         step_ms: median(steps),
@@ -209,7 +221,11 @@ impl Table for TrainFigures {
             self.steps
         );
         let (f, o, c) = (self.forward_backward_ms, self.fused_adam_ms, self.candle_adamw_ms);
-        row!(out, "forward + backward: {f:.1} ms per step");
+        row!(
+            out,
+            "forward + backward: {f:.1} ms per step (through candle's autograd: {:.1} ms)",
+            self.autograd_forward_backward_ms
+        );
         row!(out, "fused Adam step:    {o:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * o / (f + o), f + o);
         row!(out, "candle-nn AdamW:    {c:.1} ms ({:.0} % of a {:.1} ms step)", 100.0 * c / (f + c), f + c);
         row!(out, "training step (forward + backward + fused Adam): median {:.1} ms", self.step_ms);

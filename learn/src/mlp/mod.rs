@@ -4,8 +4,10 @@
 //! and a BatchNorm layer"); so do we.
 
 mod adam;
+mod gradients;
 mod network;
 mod quantized;
+mod relu_norm;
 mod train;
 
 pub use adam::{Adam, AdamParams};

@@ -14,9 +14,9 @@ use crate::error::{LearnError, Result};
 
 /// One hidden block: Linear → ReLU → BatchNorm.
 #[derive(Debug)]
-struct Block {
-    linear: Linear,
-    norm: BatchNorm,
+pub(super) struct Block {
+    pub(super) linear: Linear,
+    pub(super) norm: BatchNorm,
 }
 
 /// A linear layer's weights as plain values: `[n_out, n_in]` row-major, and its bias.
@@ -34,8 +34,8 @@ pub struct Mlp {
     config: MlpConfig,
     n_inputs: usize,
     n_outputs: usize,
-    blocks: Vec<Block>,
-    out: Linear,
+    pub(super) blocks: Vec<Block>,
+    pub(super) out: Linear,
     trainable: Vec<(String, Var)>,
 }
 
@@ -152,7 +152,8 @@ impl Mlp {
     }
 
     /// Forward pass on a `[rows, n_inputs]` tensor; `train` uses batch statistics and
-    /// updates the running ones.
+    /// updates the running ones. Differentiable by candle's autograd in both modes (the
+    /// trainer takes its gradients from [`Mlp::loss_and_gradients`] instead).
     pub fn forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
         let mut h = x.clone();
         for b in &self.blocks {

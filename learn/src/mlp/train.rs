@@ -175,15 +175,10 @@ impl MlpTrainer {
                 y.extend_from_slice(&self.train_y[r * no..(r + 1) * no]);
                 w.extend_from_slice(&self.train_mask[r * no..(r + 1) * no]);
             }
-            let weight = w.iter().sum::<f32>().max(1.0);
             let xt = Tensor::from_slice(&x, (rows.len(), ni), &Device::Cpu)?;
-            let yt = Tensor::from_slice(&y, (rows.len(), no), &Device::Cpu)?;
-            let wt = Tensor::from_slice(&w, (rows.len(), no), &Device::Cpu)?;
-            let loss =
-                ((self.net.forward(&xt, true)? - yt)?.sqr()? * wt)?.sum_all()?.affine(1.0 / f64::from(weight), 0.0)?;
-            let grads = loss.backward()?;
+            let (loss, grads) = self.net.loss_and_gradients(&xt, &y, &w)?;
             self.adam.step(&grads)?;
-            loss_sum += f64::from(loss.to_scalar::<f32>()?);
+            loss_sum += f64::from(loss);
         }
         let train_loss = loss_sum / batches.len().max(1) as f64;
         let (validation_loss, validation_mean_mm) =
