@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 use crate::Context;
 use stretchcap_learn::{ErrorStats, ModelKind};
-use stretchcap_models::load_model;
+use stretchcap_models::{LoadedModel, load_model};
 use stretchcap_stages::training_data::TrainingSet;
 
 use crate::eval::evaluate;
@@ -163,11 +163,24 @@ fn fit_and_eval(
     kind: ModelKind,
     out: &Path,
 ) -> crate::Result<(ErrorStats, usize, f64)> {
+    let (stats, rows, seconds, _) = fit_and_eval_model(c, set, session, test, kind, out)?;
+    Ok((stats, rows, seconds))
+}
+
+/// [`fit_and_eval`], also handing back the model as loaded.
+fn fit_and_eval_model(
+    c: &Common,
+    set: &TrainingSet,
+    session: &Path,
+    test: &Path,
+    kind: ModelKind,
+    out: &Path,
+) -> crate::Result<(ErrorStats, usize, f64, LoadedModel)> {
     let args = train_args(c, session, kind, out);
     let t = train(&args, set, &Quiet)?;
     let model = load_model(&t.dir)?;
     let e = evaluate(&model, test)?;
-    Ok((e.stats, t.card.fit.train_rows, t.card.fit.seconds))
+    Ok((e.stats, t.card.fit.train_rows, t.card.fit.seconds, model))
 }
 
 /// A table's head: the command that made it (the first line), its title, what it measured
