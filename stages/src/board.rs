@@ -31,6 +31,9 @@ pub enum PortEvent {
         host_time_ns: HostTimeNs,
         /// How long it was closed, if it was open before.
         after_gap_ns: Option<u64>,
+        /// Bytes that waited in the port when it was first opened, sent before the take
+        /// and discarded unread.
+        discarded_bytes: u64,
     },
     /// The port closed or failed.
     Lost {
@@ -192,14 +195,24 @@ impl Message<PortEvent> for BoardStage {
 
     async fn handle(&mut self, msg: PortEvent, _: &mut Context<Self, ()>) {
         match msg {
-            PortEvent::Opened { after_gap_ns: Some(gap), .. } => {
-                self.args.stage.emit(
-                    EventKind::Recovered,
-                    gap,
-                    format!("serial port reopened after {:.3} s", gap as f64 * 1e-9),
-                );
+            PortEvent::Opened { after_gap_ns, discarded_bytes, .. } => {
+                if let Some(gap) = after_gap_ns {
+                    self.args.stage.emit(
+                        EventKind::Recovered,
+                        gap,
+                        format!("serial port reopened after {:.3} s", gap as f64 * 1e-9),
+                    );
+                }
+                if discarded_bytes > 0 {
+                    self.args.stage.emit(
+                        EventKind::Drop,
+                        discarded_bytes,
+                        format!(
+                            "{discarded_bytes} bytes waited in the serial port when the recording opened it: sent before the take, discarded unread"
+                        ),
+                    );
+                }
             }
-            PortEvent::Opened { .. } => {}
             PortEvent::Lost { reason, .. } => {
                 // The partial round can no longer complete: emit what it has.
                 let out = self.rounds.flush();

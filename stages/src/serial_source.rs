@@ -1,13 +1,14 @@
 //! Reads a serial port and feeds the board stage; on unplug it keeps trying to reopen the
 //! port with exponential backoff (50 ms doubling to 1 s), and tells the stage when the port
-//! was lost and when it came back.
+//! was lost and when it came back. What waits in the port when it is first opened is
+//! discarded (and counted): see [`discard_backlog`].
 
 use std::time::Duration;
 
 use stretchcap_schemas::SharedClock;
 use tokio::io::AsyncReadExt;
 use tokio::sync::watch;
-use tokio_serial::SerialPortBuilderExt;
+use tokio_serial::{ClearBuffer, SerialPort, SerialPortBuilderExt, SerialStream};
 
 use crate::board::{PortEvent, SerialBytes};
 use stretchcap_actors::Edge;
@@ -57,6 +58,24 @@ pub fn probe_serial_port(config: &SerialSourceConfig) -> Result<(), OpenError> {
         .map_err(|source| OpenError { path: config.path.clone(), source })
 }
 
+/// Empties the input buffer of a port the recording has just opened for the first time and
+/// says how many bytes it held. A board streams from power-on; what it sent before the
+/// recording opened its port (in the demo, the second or so the recorder takes to load its
+/// model) waits in the OS buffer, and read now it would arrive as one burst: a second of
+/// rounds stamped with one arrival time, which the live latency and the host-time alignment
+/// would take for the truth. Those rounds were measured before the take, so they are not
+/// part of it. A port reopened during a take keeps what it holds: that is the take's.
+fn discard_backlog(port: &SerialStream, path: &str) -> u64 {
+    let waiting = port.bytes_to_read().unwrap_or(0);
+    match port.clear(ClearBuffer::Input) {
+        Ok(()) => u64::from(waiting),
+        Err(e) => {
+            tracing::warn!("{path}: could not discard what the port held before the take ({e}); reading it");
+            0
+        }
+    }
+}
+
 /// Reads `config.path` until `stop` turns true, sending bytes and port events to the stage.
 pub async fn run_serial_source(
     config: SerialSourceConfig,
@@ -68,6 +87,7 @@ pub async fn run_serial_source(
     let mut lost_at: Option<u64> = None;
     let mut delay = config.retry_start;
     let mut buf = vec![0u8; 4096];
+    let mut first_open = true;
     while !*stop.borrow() {
         let port = tokio_serial::new(&config.path, config.baud).open_native_async();
         let mut port = match port {
@@ -88,10 +108,11 @@ pub async fn run_serial_source(
                 continue;
             }
         };
+        let discarded_bytes = if first_open { discard_backlog(&port, &config.path) } else { 0 };
+        first_open = false;
         let now = clock.now();
-        let _ = events
-            .send(PortEvent::Opened { host_time_ns: now, after_gap_ns: lost_at.map(|t| now.0.saturating_sub(t)) })
-            .await;
+        let after_gap_ns = lost_at.map(|t| now.0.saturating_sub(t));
+        let _ = events.send(PortEvent::Opened { host_time_ns: now, after_gap_ns, discarded_bytes }).await;
         delay = config.retry_start;
         loop {
             let read = tokio::select! {

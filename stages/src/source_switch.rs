@@ -141,7 +141,8 @@ impl Message<Attach> for SourceSwitch {
     async fn handle(&mut self, Attach(inputs): Attach, _: &mut Context<Self, ()>) {
         if self.port_open {
             let now = self.args.stage.events().clock().now();
-            let _ = inputs.port.send(PortEvent::Opened { host_time_ns: now, after_gap_ns: None }).await;
+            let _ =
+                inputs.port.send(PortEvent::Opened { host_time_ns: now, after_gap_ns: None, discarded_bytes: 0 }).await;
         }
         if let (Some(a), Some(s)) = (&self.announced, &inputs.server) {
             let _ = s.send(a.clone()).await;
