@@ -181,12 +181,15 @@ fn a_short_predictor_study_writes_its_table_with_the_command() {
         serde_json::from_str(&std::fs::read_to_string(md.with_extension("json")).unwrap()).unwrap();
     assert!(json["command"].as_str().unwrap().starts_with("stretchcap study predictors --scenarios wrist"));
     let models: Vec<&str> = json["rows"].as_array().unwrap().iter().map(|r| r["model"].as_str().unwrap()).collect();
-    assert_eq!(models, ["linear", "mlp"]);
+    assert_eq!(models, ["linear", "mlp", "mlp"]);
+    let precisions: Vec<&str> =
+        json["rows"].as_array().unwrap().iter().map(|r| r["precision"].as_str().unwrap()).collect();
+    assert_eq!(precisions, ["f32", "f32", "q8"], "the MLP is scored again in q8");
     assert_eq!(json["rows"][1]["hidden"], "32,32");
     assert!(json["rows"][0]["mean_mm"].as_f64().unwrap() > 0.0);
     let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| wrist |")).collect();
-    assert_eq!(rows.len(), 2, "{table}");
-    for (row, model) in rows.iter().zip(["linear", "mlp"]) {
+    assert_eq!(rows.len(), 3, "{table}");
+    for (row, model) in rows.iter().zip(["linear", "mlp", "mlp (q8)"]) {
         let cells: Vec<&str> = row.split('|').map(str::trim).collect();
         assert_eq!(cells[2], model);
         let mean: f64 = cells[3].parse().unwrap();
