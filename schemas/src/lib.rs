@@ -11,6 +11,7 @@
 //! [`RecordBatch`]: arrow::record_batch::RecordBatch
 
 mod clock;
+mod columns;
 mod fields;
 mod record;
 pub mod streams;
@@ -18,6 +19,9 @@ mod time;
 
 pub use clock::{Clock, ManualClock, SharedClock, SystemClock};
 pub use fields::{UNIT_KEY, field, list_of, struct_of, vec3_field};
+/// serde_arrow's columns, the known answer for the streams that build their own (tests).
+#[cfg(test)]
+pub(crate) use record::serde_columns;
 pub use record::{
     SCHEMA_NAME_KEY, SCHEMA_VERSION_KEY, SchemaError, StreamRecord, TIME_COLUMN_KEY, check_schema, from_batch,
     schema_of, schema_version_of, to_batch,

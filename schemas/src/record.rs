@@ -3,6 +3,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
+use arrow::array::ArrayRef;
 use arrow::datatypes::{FieldRef, Schema, SchemaRef};
 use arrow::record_batch::RecordBatch;
 use serde::Serialize;
@@ -27,6 +28,13 @@ pub trait StreamRecord: Serialize + DeserializeOwned + Clone + Send + Sync + 'st
     fn fields() -> Vec<FieldRef>;
     /// The row's host time in ns (the value of [`Self::TIME_COLUMN`]).
     fn host_time_ns(&self) -> u64;
+    /// `rows` as Arrow columns in the order of `fields` ([`Self::fields`]), built directly;
+    /// `None` (the default) leaves it to serde_arrow. The streams written at the highest
+    /// rates build their own (`crate::columns`), tested to equal serde_arrow's.
+    fn columns(rows: &[Self], fields: &[FieldRef]) -> Option<Result<Vec<ArrayRef>, SchemaError>> {
+        let _ = (rows, fields);
+        None
+    }
 }
 
 /// Errors converting or checking stream data.
@@ -87,10 +95,20 @@ pub fn schema_of<R: StreamRecord>() -> SchemaRef {
 /// Rows → one record batch carrying the stream's full schema.
 pub fn to_batch<R: StreamRecord>(rows: &[R]) -> Result<RecordBatch, SchemaError> {
     let schema = schema_of::<R>();
-    let batch = serde_arrow::to_record_batch(schema.fields(), &rows)
-        .map_err(|source| SchemaError::Convert { stream: R::STREAM, source })?;
-    RecordBatch::try_new(schema, batch.columns().to_vec())
+    let columns = match R::columns(rows, schema.fields()) {
+        Some(columns) => columns?,
+        None => serde_columns(rows, schema.fields())?,
+    };
+    RecordBatch::try_new(schema, columns)
         .map_err(|e| SchemaError::Mismatch { stream: R::STREAM, detail: e.to_string() })
+}
+
+/// `rows` as Arrow columns through serde_arrow: every stream's default, and the known
+/// answer for the streams that build their own.
+pub(crate) fn serde_columns<R: StreamRecord>(rows: &[R], fields: &[FieldRef]) -> Result<Vec<ArrayRef>, SchemaError> {
+    let batch = serde_arrow::to_record_batch(fields, &rows)
+        .map_err(|source| SchemaError::Convert { stream: R::STREAM, source })?;
+    Ok(batch.columns().to_vec())
 }
 
 /// A record batch → rows. The batch's columns must match the stream's fields by name and type.

@@ -1,9 +1,11 @@
 //! `board_readings`: one row per measured combination of the time-multiplexed scan.
 
-use arrow::datatypes::{DataType, FieldRef};
+use arrow::array::ArrayRef;
+use arrow::datatypes::{DataType, FieldRef, Float64Type, UInt16Type, UInt32Type, UInt64Type};
 use serde::{Deserialize, Serialize};
 
-use crate::{DeviceTimeUs, HostTimeNs, StreamRecord, field};
+use crate::columns::primitive;
+use crate::{DeviceTimeUs, HostTimeNs, SchemaError, StreamRecord, field};
 
 /// One combination's reading as the board reported it, with its solved capacitance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,6 +48,19 @@ impl StreamRecord for BoardReading {
     fn host_time_ns(&self) -> u64 {
         self.host_time_ns.0
     }
+
+    fn columns(rows: &[Self], _: &[FieldRef]) -> Option<Result<Vec<ArrayRef>, SchemaError>> {
+        Some(Ok(vec![
+            primitive::<UInt32Type, _>(rows, |r| r.board_epoch),
+            primitive::<UInt64Type, _>(rows, |r| r.round_seq),
+            primitive::<UInt16Type, _>(rows, |r| r.combination),
+            primitive::<UInt64Type, _>(rows, |r| r.device_time_us.0),
+            primitive::<UInt64Type, _>(rows, |r| r.host_time_ns.0),
+            primitive::<UInt32Type, _>(rows, |r| r.raw_count),
+            primitive::<Float64Type, _>(rows, |r| r.frequency_hz),
+            primitive::<Float64Type, _>(rows, |r| r.capacitance_pf),
+        ]))
+    }
 }
 
 #[cfg(test)]
@@ -55,6 +70,7 @@ mod tests {
 
     #[test]
     fn roundtrip() {
+        assert!(BoardReading::columns(&[], &BoardReading::fields()).is_some(), "built directly");
         assert_roundtrip(vec![
             BoardReading {
                 board_epoch: 0,

@@ -1,9 +1,11 @@
 //! `mocap_frames`: one row per frame of the optical motion-capture system.
 
-use arrow::datatypes::{DataType, FieldRef};
+use arrow::array::ArrayRef;
+use arrow::datatypes::{DataType, FieldRef, Float32Type, Float64Type, Int32Type, UInt64Type};
 use serde::{Deserialize, Serialize};
 
-use crate::{FrameIndex, HostTimeNs, StreamRecord, field, struct_of};
+use crate::columns::{booleans, list_of_structs, primitive};
+use crate::{FrameIndex, HostTimeNs, SchemaError, StreamRecord, field, struct_of};
 
 /// One marker as the mocap system reported it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,6 +69,31 @@ impl StreamRecord for MocapFrame {
     fn host_time_ns(&self) -> u64 {
         self.host_time_ns.0
     }
+
+    fn columns(rows: &[Self], fields: &[FieldRef]) -> Option<Result<Vec<ArrayRef>, SchemaError>> {
+        let markers: Vec<&MocapMarker> = rows.iter().flat_map(|r| &r.markers).collect();
+        let children = vec![
+            primitive::<Int32Type, _>(&markers, |m| m.track_id),
+            primitive::<Float32Type, _>(&markers, |m| m.x_mm),
+            primitive::<Float32Type, _>(&markers, |m| m.y_mm),
+            primitive::<Float32Type, _>(&markers, |m| m.z_mm),
+            primitive::<Float32Type, _>(&markers, |m| m.residual_mm),
+            booleans(&markers, |m| m.labeled),
+        ];
+        let Some(markers_field) = fields.get(4) else {
+            return Some(Err(SchemaError::Mismatch { stream: Self::STREAM, detail: "no `markers` field".into() }));
+        };
+        let markers = list_of_structs(Self::STREAM, markers_field, rows.iter().map(|r| r.markers.len()), children);
+        Some(markers.map(|markers| {
+            vec![
+                primitive::<UInt64Type, _>(rows, |r| r.frame.0),
+                primitive::<Float64Type, _>(rows, |r| r.mocap_time_s),
+                primitive::<Float64Type, _>(rows, |r| r.transmit_time_s),
+                primitive::<UInt64Type, _>(rows, |r| r.host_time_ns.0),
+                markers,
+            ]
+        }))
+    }
 }
 
 #[cfg(test)]
@@ -80,6 +107,7 @@ mod tests {
 
     #[test]
     fn roundtrip() {
+        assert!(MocapFrame::columns(&[], &MocapFrame::fields()).is_some(), "built directly");
         assert_roundtrip(vec![
             MocapFrame {
                 frame: FrameIndex(10),

@@ -1,10 +1,12 @@
 //! `raw_serial` and `raw_natnet`: bytes exactly as they reached the host, so that a replay
 //! can decode them again with the same codecs.
 
-use arrow::datatypes::{DataType, FieldRef};
+use arrow::array::ArrayRef;
+use arrow::datatypes::{DataType, FieldRef, UInt64Type};
 use serde::{Deserialize, Serialize};
 
-use crate::{HostTimeNs, StreamRecord, field};
+use crate::columns::{binaries, primitive, strings};
+use crate::{HostTimeNs, SchemaError, StreamRecord, field};
 
 /// A chunk of bytes read from the board's serial port.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,6 +35,14 @@ impl StreamRecord for RawSerialChunk {
 
     fn host_time_ns(&self) -> u64 {
         self.host_time_ns.0
+    }
+
+    fn columns(rows: &[Self], _: &[FieldRef]) -> Option<Result<Vec<ArrayRef>, SchemaError>> {
+        Some(Ok(vec![
+            primitive::<UInt64Type, _>(rows, |r| r.host_time_ns.0),
+            primitive::<UInt64Type, _>(rows, |r| r.seq),
+            binaries(rows, |r| &r.bytes),
+        ]))
     }
 }
 
@@ -66,6 +76,15 @@ impl StreamRecord for RawDatagram {
     fn host_time_ns(&self) -> u64 {
         self.host_time_ns.0
     }
+
+    fn columns(rows: &[Self], _: &[FieldRef]) -> Option<Result<Vec<ArrayRef>, SchemaError>> {
+        Some(Ok(vec![
+            primitive::<UInt64Type, _>(rows, |r| r.host_time_ns.0),
+            primitive::<UInt64Type, _>(rows, |r| r.seq),
+            strings(rows, |r| &r.source),
+            binaries(rows, |r| &r.bytes),
+        ]))
+    }
 }
 
 #[cfg(test)]
@@ -75,15 +94,20 @@ mod tests {
 
     #[test]
     fn roundtrip() {
+        assert!(RawSerialChunk::columns(&[], &RawSerialChunk::fields()).is_some(), "built directly");
+        assert!(RawDatagram::columns(&[], &RawDatagram::fields()).is_some(), "built directly");
         assert_roundtrip(vec![
             RawSerialChunk { host_time_ns: HostTimeNs(5), seq: 0, bytes: vec![0, 1, 255] },
             RawSerialChunk { host_time_ns: HostTimeNs(6), seq: 1, bytes: vec![] },
         ]);
-        assert_roundtrip(vec![RawDatagram {
-            host_time_ns: HostTimeNs(7),
-            seq: 0,
-            source: "127.0.0.1:1511".into(),
-            bytes: vec![7, 0, 4, 0],
-        }]);
+        assert_roundtrip(vec![
+            RawDatagram {
+                host_time_ns: HostTimeNs(7),
+                seq: 0,
+                source: "127.0.0.1:1511".into(),
+                bytes: vec![7, 0, 4, 0],
+            },
+            RawDatagram { host_time_ns: HostTimeNs(8), seq: 1, source: String::new(), bytes: vec![] },
+        ]);
     }
 }
