@@ -80,7 +80,7 @@ impl StreamRecord for MocapFrame {
             primitive::<Float32Type, _>(&markers, |m| m.residual_mm),
             booleans(&markers, |m| m.labeled),
         ];
-        let Some(markers_field) = fields.get(4) else {
+        let Some(markers_field) = fields.iter().find(|f| f.name() == "markers") else {
             return Some(Err(SchemaError::Mismatch { stream: Self::STREAM, detail: "no `markers` field".into() }));
         };
         let markers = list_of_structs(Self::STREAM, markers_field, rows.iter().map(|r| r.markers.len()), children);

@@ -53,15 +53,14 @@ pub fn predictors(a: &PredictorArgs, observer: &dyn Observer) -> crate::Result<S
                 scored.push((Precision::Q8, evaluate(&model, &test_dir)?.stats));
             }
             for (precision, stats) in scored {
-                let label = match precision {
-                    Precision::F32 => kind.as_str().to_string(),
-                    Precision::Q8 => format!("{} (q8)", kind.as_str()),
-                };
+                let row = Row { scenario, kind, precision, hidden: &hidden, stats: &stats, seconds };
                 observer.note(&format!(
-                    "{scenario}: {label}: mean {:.2} mm, std {:.2}, max {:.2} ({seconds:.0} s)",
-                    stats.mean_mm, stats.std_mm, stats.max_mm
+                    "{scenario}: {}: mean {:.2} mm, std {:.2}, max {:.2} ({seconds:.0} s)",
+                    row.label(),
+                    stats.mean_mm,
+                    stats.std_mm,
+                    stats.max_mm
                 ));
-                let row = Row { scenario, label, kind, precision, hidden: &hidden, stats: &stats, seconds };
                 row.push(&mut md_rows, &mut rows, c, kept, train_rows, p);
             }
         }
@@ -87,7 +86,6 @@ pub fn predictors(a: &PredictorArgs, observer: &dyn Observer) -> crate::Result<S
 /// One model's scores on one scenario, as a Markdown line and a JSON row.
 struct Row<'a> {
     scenario: &'a str,
-    label: String,
     kind: ModelKind,
     precision: Precision,
     hidden: &'a str,
@@ -96,6 +94,14 @@ struct Row<'a> {
 }
 
 impl Row<'_> {
+    /// The model column: the kind, and `(q8)` for the MLP scored in q8.
+    fn label(&self) -> String {
+        match self.precision {
+            Precision::F32 => self.kind.as_str().to_string(),
+            Precision::Q8 => format!("{} (q8)", self.kind.as_str()),
+        }
+    }
+
     fn push(
         &self,
         md_rows: &mut String,
@@ -114,7 +120,7 @@ impl Row<'_> {
         let _ = writeln!(
             md_rows,
             "| {scenario} | {} | {:.2} | {:.2} | {:.2} | {} | {} | {train_s:.0} / {test_s:.0} | {} of {} | {} | {} | {:.0} |",
-            self.label,
+            self.label(),
             stats.mean_mm,
             stats.std_mm,
             stats.max_mm,
