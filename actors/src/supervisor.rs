@@ -168,17 +168,44 @@ impl Spawner {
         A: Actor + Message<Drain, Reply = ()>,
         A::Args: Clone + Sync,
     {
-        let actor_ref = self.spawn_stage::<A>(name, args).await;
+        let actor_ref = self.spawn_stage::<A>(name, args, false).await;
+        self.schedule_drain(name, &actor_ref);
+        actor_ref
+    }
+
+    /// [`Spawner::supervise`] on a thread of the stage's own (kameo's threaded actors),
+    /// not on the runtime's shared workers: for a stage whose latency matters and whose
+    /// thread may then be given real-time priority ([`crate::make_current_thread_realtime`]
+    /// in its `on_start`). On a current-thread runtime, which cannot drive such a thread, it
+    /// is spawned as usual.
+    pub async fn supervise_in_thread<A>(&self, name: &str, args: A::Args) -> ActorRef<A>
+    where
+        A: Actor + Message<Drain, Reply = ()>,
+        A::Args: Clone + Sync,
+    {
+        let threaded = matches!(
+            tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()),
+            Ok(tokio::runtime::RuntimeFlavor::MultiThread)
+        );
+        let actor_ref = self.spawn_stage::<A>(name, args, threaded).await;
+        self.schedule_drain(name, &actor_ref);
+        actor_ref
+    }
+
+    /// Puts `actor_ref` in the shutdown's drain order.
+    fn schedule_drain<A>(&self, name: &str, actor_ref: &ActorRef<A>)
+    where
+        A: Actor + Message<Drain, Reply = ()>,
+    {
         self.drain_order
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .push((name.to_string(), actor_ref.clone().reply_recipient::<Drain>()));
-        actor_ref
     }
 
-    /// Spawns a stage under the supervisor and waits until it has started, without
-    /// scheduling its drain.
-    async fn spawn_stage<A>(&self, name: &str, args: A::Args) -> ActorRef<A>
+    /// Spawns a stage under the supervisor (on a thread of its own if `own_thread`) and
+    /// waits until it has started, without scheduling its drain.
+    async fn spawn_stage<A>(&self, name: &str, args: A::Args, own_thread: bool) -> ActorRef<A>
     where
         A: Actor,
         A::Args: Clone + Sync,
@@ -186,10 +213,12 @@ impl Spawner {
         let cfg = self.config.stage(stage_kind(name));
         // Restarts happen in place (see `restart_in_place`); the kameo supervisor only
         // observes a stage that stops for good.
-        let actor_ref = A::supervise(&self.supervisor, args)
-            .restart_policy(RestartPolicy::Never)
-            .spawn_with_mailbox(mailbox::bounded(cfg.mailbox))
-            .await;
+        let child = A::supervise(&self.supervisor, args).restart_policy(RestartPolicy::Never);
+        let actor_ref = if own_thread {
+            child.spawn_in_thread_with_mailbox(mailbox::bounded(cfg.mailbox)).await
+        } else {
+            child.spawn_with_mailbox(mailbox::bounded(cfg.mailbox)).await
+        };
         // Messages that arrive before startup has finished are replayed from a buffer that
         // kameo drops if one of them panics: nobody may send before the stage is up.
         actor_ref.wait_for_startup().await;
@@ -232,7 +261,7 @@ impl Spawner {
     async fn spawn_recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
         let name = format!("recorder.{}", R::STREAM);
         let args = RecorderArgs::<R>::new(session.clone(), self.stage_context(&name));
-        let recorder = self.spawn_stage::<Recorder<R>>(&name, args).await;
+        let recorder = self.spawn_stage::<Recorder<R>>(&name, args, false).await;
         self.closers
             .lock()
             .unwrap_or_else(|p| p.into_inner())

@@ -71,6 +71,9 @@ pub struct LiveReconstruction {
     pub labeled_watchers: Vec<Edge<Rows<LabeledFrame>>>,
     /// Where re-zero requests reach the reconstructor once the graph runs.
     pub rezero: RezeroHandle,
+    /// Run the live path on its own thread under real-time scheduling at this priority
+    /// ([`ReconstructorArgs::realtime`]); `None` on the shared workers.
+    pub realtime: Option<u8>,
 }
 
 /// The online labeler of a live graph.
@@ -226,8 +229,12 @@ impl AcquisitionGraph {
                     model: r.model.clone(),
                     live: r.live,
                     out,
+                    realtime: r.realtime,
                 };
-                let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
+                let stage = match r.realtime {
+                    Some(_) => spawner.supervise_in_thread::<ReconstructorStage>("reconstructor", args).await,
+                    None => spawner.supervise::<ReconstructorStage>("reconstructor", args).await,
+                };
                 r.rezero.connect(stage.clone(), r.model.baseline.window_s);
                 Some(stage)
             }

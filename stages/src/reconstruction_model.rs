@@ -89,6 +89,8 @@ pub fn load_reconstruction(
         cell_watchers: Vec::new(),
         labeled_watchers: Vec::new(),
         rezero: Default::default(),
+        // Live rounds take a core when they come; a replay has no deadline to keep.
+        realtime: live.then_some(stretchcap_actors::LIVE_PRIORITY),
     };
     Ok(LoadedReconstruction { reconstruction, mesh })
 }

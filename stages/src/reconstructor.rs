@@ -24,7 +24,7 @@ use stretchcap_schemas::streams::{
 pub use stretchcap_reconstruct::BaselineParams;
 
 use stretchcap_actors::heavy;
-use stretchcap_actors::{Drain, Edge, Rows, StageContext, resume_after_panic};
+use stretchcap_actors::{Drain, Edge, Rows, StageContext, make_current_thread_realtime, resume_after_panic};
 
 /// Where the reconstructor sends what it makes.
 #[derive(Clone, Debug, Default)]
@@ -85,6 +85,12 @@ pub struct ReconstructorArgs {
     pub live: bool,
     /// Outputs.
     pub out: ReconstructorOutputs,
+    /// The live path under real-time scheduling at this `SCHED_FIFO` priority: the stage's
+    /// own thread and a pool of its own for the model and the mesh step (spawn the stage
+    /// with [`stretchcap_actors::Spawner::supervise_in_thread`]). Refused by the OS, it
+    /// runs at normal priority and records why as an error event. `None`: the runtime's
+    /// workers and the shared pool, as every other stage.
+    pub realtime: Option<u8>,
 }
 
 /// Re-zero every cell's baseline over the next rounds (the user holds the rest pose); the
@@ -171,6 +177,8 @@ pub struct ReconstructorStage {
     rezero: Option<(String, Option<ReplySender<RezeroReply>>)>,
     /// The replay's re-zeros still to come.
     replay_rezeros: std::collections::VecDeque<u64>,
+    /// The live path's own pool, if it runs under real-time scheduling.
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl Actor for ReconstructorStage {
@@ -190,7 +198,8 @@ impl Actor for ReconstructorStage {
             );
         }
         let replay_rezeros = m.replay_rezeros.iter().copied().collect();
-        Ok(ReconstructorStage { args, reconstructor, board_epoch: None, rezero: None, replay_rezeros })
+        let pool = args.realtime.and_then(|priority| realtime_pool(&args.stage, priority));
+        Ok(ReconstructorStage { args, reconstructor, board_epoch: None, rezero: None, replay_rezeros, pool })
     }
 
     async fn on_panic(
@@ -206,6 +215,43 @@ impl Actor for ReconstructorStage {
     async fn on_stop(&mut self, _: WeakActorRef<Self>, reason: ActorStopReason) -> Result<(), Self::Error> {
         self.args.stage.note_stop(&reason);
         Ok(())
+    }
+}
+
+/// A pool of one thread per core for the live path, its threads under `SCHED_FIFO` at
+/// `priority`, and the calling thread (the stage's own) too. A refusal is recorded as an
+/// error event; without a pool the stage goes on at normal priority.
+fn realtime_pool(stage: &StageContext, priority: u8) -> Option<rayon::ThreadPool> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let refused =
+        |why: String| stage.emit(EventKind::Error, 1, format!("the live path runs at normal priority: {why}"));
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("live-{i}")).build() {
+        Ok(p) => p,
+        Err(e) => {
+            refused(format!("its thread pool did not start: {e}"));
+            return None;
+        }
+    };
+    if let Some(e) = pool.broadcast(|_| make_current_thread_realtime(priority)).into_iter().find_map(Result::err) {
+        refused(e.to_string());
+        return None;
+    }
+    match make_current_thread_realtime(priority) {
+        Ok(()) => tracing::info!(priority, threads, "the live path runs under SCHED_FIFO"),
+        Err(e) => stage.emit(
+            EventKind::Error,
+            1,
+            format!("the reconstructor's own thread runs at normal priority (its pool does not): {e}"),
+        ),
+    }
+    Some(pool)
+}
+
+/// `f` in `pool` if there is one, else on the calling thread (and the shared pool).
+fn in_pool<T: Send>(pool: Option<&rayon::ThreadPool>, f: impl FnOnce() -> T + Send) -> T {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
     }
 }
 
@@ -242,9 +288,10 @@ impl ReconstructorStage {
                 self.rezero = Some(("the recording (replayed)".into(), None));
             }
         }
-        let (markers, change) = heavy(|| self.reconstructor.predict_round(c.host_time_ns.0, &c.cells_pf))?;
+        let (r, pool) = (&mut self.reconstructor, self.pool.as_ref());
+        let (markers, change) = heavy(|| in_pool(pool, || r.predict_round(c.host_time_ns.0, &c.cells_pf)))?;
         let predicted = clock.now().0;
-        let vertices = heavy(|| self.reconstructor.deform(&markers))?;
+        let vertices = heavy(|| in_pool(pool, || r.deform(&markers)))?;
         let done = clock.now().0;
         let from = if self.args.live { c.host_time_ns.0.min(start) } else { start };
         let f32s = |v: &[[f64; 3]]| v.iter().map(|p| p.map(|x| x as f32)).collect::<Vec<_>>();

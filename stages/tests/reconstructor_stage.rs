@@ -106,6 +106,7 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
             latency: vec![spawner.edge("r->l", "recorder", &latency)],
             corrections: vec![],
         },
+        realtime: None,
     };
     let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
 
@@ -188,6 +189,7 @@ async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_record
             corrections: vec![spawner.edge("r->c", "recorder", &corrections)],
             ..ReconstructorOutputs::default()
         },
+        realtime: None,
     };
     let handle = RezeroHandle::default();
     assert!(matches!(handle.rezero("test").await, Err(stretchcap_stages::reconstructor::RezeroFailed::NotRunning)));
@@ -231,4 +233,103 @@ async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_record
     let asks: Vec<&str> = events.iter().filter(|e| e.kind == EventKind::Request).map(|e| e.detail.as_str()).collect();
     assert_eq!(asks.len(), 2, "{asks:?}");
     assert!(asks[0].contains("asked by test: collecting 2 s") && asks[1].contains("done from 21 rounds"), "{asks:?}");
+}
+
+/// The live path under real-time scheduling: the stage on its own thread, a pool of its own
+/// whose threads run `SCHED_FIFO` at the priority asked (where the OS grants it; where it
+/// refuses, an error event says so and nothing runs under FIFO), and the same meshes to the
+/// bit as on the shared workers.
+#[cfg(target_os = "linux")]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_realtime_live_path_runs_fifo_on_threads_of_its_own_and_makes_the_same_meshes() {
+    let shared = realtime_run(None).await;
+    let own = realtime_run(Some(stretchcap_actors::LIVE_PRIORITY)).await;
+    assert_eq!(shared.meshes.len(), 2);
+    assert_eq!(own.meshes, shared.meshes, "the same vertices to the bit");
+    assert!(shared.fifo.is_empty() && shared.refusals.is_empty());
+    if own.refusals.is_empty() {
+        let pool: Vec<_> = own.fifo.iter().filter(|(name, _)| name.starts_with("live-")).collect();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        assert_eq!(pool.len(), cores, "{:?}", own.fifo);
+        assert!(pool.iter().all(|(_, p)| *p == i32::from(stretchcap_actors::LIVE_PRIORITY)), "{:?}", own.fifo);
+        assert_eq!(own.fifo.len(), cores + 1, "the pool and the stage's own thread: {:?}", own.fifo);
+    } else {
+        assert!(own.fifo.is_empty(), "{:?}", own.fifo);
+        assert!(own.refusals[0].contains("normal priority"), "{:?}", own.refusals);
+    }
+}
+
+struct RealtimeRun {
+    meshes: Vec<Vec<[f32; 3]>>,
+    /// The process's threads under SCHED_FIFO while the stage ran: name and priority.
+    fifo: Vec<(String, i32)>,
+    refusals: Vec<String>,
+}
+
+async fn realtime_run(realtime: Option<u8>) -> RealtimeRun {
+    let (model, _, _) = shifting_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
+    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
+    let dir = tmp.path().join("s");
+    let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 };
+    let session = Session::create(&dir, cfg.to_json(), anchors, stretchcap_actors::flush_policy(cfg.flush)).unwrap();
+    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
+    let spawner = Spawner::new(cfg, clock.shared());
+    spawner.record_events(&session).await;
+    let meshes = spawner.recorder::<ReconstructedMesh>(&session).await;
+    let args = ReconstructorArgs {
+        stage: spawner.stage_context("reconstructor"),
+        model,
+        live: true,
+        out: ReconstructorOutputs {
+            meshes: vec![spawner.edge("r->m", "recorder", &meshes)],
+            ..ReconstructorOutputs::default()
+        },
+        realtime,
+    };
+    let stage = match realtime {
+        Some(_) => spawner.supervise_in_thread::<ReconstructorStage>("reconstructor", args).await,
+        None => spawner.supervise::<ReconstructorStage>("reconstructor", args).await,
+    };
+    for r in [frame(0, 1, 1000, [1.1, 1.0, 0.9], CELLS), frame(0, 2, 1125, [1.5, 1.0, 0.8], CELLS)] {
+        clock.set(HostTimeNs(r.host_time_ns.0 + 1_000_000));
+        stage.tell(Rows(vec![r])).await.unwrap();
+        stage.ask(Drain).await.unwrap();
+    }
+    let fifo = fifo_threads();
+    spawner.shutdown().await;
+    session.close(serde_json::json!({})).unwrap();
+    let meshes = StreamReader::<ReconstructedMesh>::open(&dir).unwrap().read_all().unwrap();
+    let events = StreamReader::<PipelineEvent>::open(&dir).unwrap().read_all().unwrap();
+    RealtimeRun {
+        meshes: meshes.into_iter().map(|m| m.vertices_mm).collect(),
+        fifo,
+        refusals: events
+            .into_iter()
+            .filter(|e| e.stage == "reconstructor" && e.kind == EventKind::Error)
+            .map(|e| e.detail)
+            .collect(),
+    }
+}
+
+/// This process's threads under SCHED_FIFO (policy 1, the 41st field of
+/// `/proc/self/task/TID/stat`; the priority is the 40th), by name.
+fn fifo_threads() -> Vec<(String, i32)> {
+    let mut out = Vec::new();
+    for task in std::fs::read_dir("/proc/self/task").unwrap().flatten() {
+        let (Ok(stat), Ok(comm)) =
+            (std::fs::read_to_string(task.path().join("stat")), std::fs::read_to_string(task.path().join("comm")))
+        else {
+            continue; // the thread ended meanwhile
+        };
+        // Fields after the name in parentheses (which may hold spaces), from the 3rd on.
+        let after = &stat[stat.rfind(')').unwrap() + 2..];
+        let fields: Vec<&str> = after.split(' ').collect();
+        let (priority, policy) = (fields[40 - 3].parse::<i32>().unwrap(), fields[41 - 3].parse::<u32>().unwrap());
+        if policy == 1 {
+            out.push((comm.trim().to_string(), priority));
+        }
+    }
+    out
 }
