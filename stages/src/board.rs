@@ -70,6 +70,10 @@ pub struct BoardStageArgs {
     pub rest_pf: Vec<f64>,
     /// Outputs.
     pub out: BoardOutputs,
+    /// The stage's own thread under `SCHED_FIFO` at this priority, when a live reconstructor
+    /// waits for its rounds (spawn it with `Spawner::supervise_in_thread`); a refusal is
+    /// recorded as an error event. `None`: the shared workers.
+    pub realtime: Option<u8>,
 }
 
 /// The board stage.
@@ -88,6 +92,9 @@ impl Actor for BoardStage {
     async fn on_start(args: Self::Args, _: ActorRef<Self>) -> Result<Self, Self::Error> {
         args.stage.begin_epoch();
         let rounds = RoundAssembler::new(&args.readout, args.ne555, args.rest_pf.clone())?;
+        if let Some(Err(e)) = args.realtime.map(stretchcap_actors::make_current_thread_realtime) {
+            args.stage.emit(EventKind::Error, 1, format!("the board stage runs at normal priority: {e}"));
+        }
         Ok(BoardStage { args, decoder: BoardDecoder::default(), rounds, seq: 0, rejected_reported: 0 })
     }
 

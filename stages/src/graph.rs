@@ -242,37 +242,40 @@ impl AcquisitionGraph {
         };
         let readings = spawner.recorder::<BoardReading>(session).await;
         let cells = spawner.recorder::<CellFrame>(session).await;
-        let board = spawner
-            .supervise::<BoardStage>(
-                "board",
-                BoardStageArgs {
-                    stage: spawner.stage_context("board"),
-                    readout: spec.readout,
-                    ne555: spec.ne555,
-                    rest_pf: spec.rest_pf,
-                    out: BoardOutputs {
-                        raw,
-                        readings: vec![
-                            spawner.edge("board->board_readings", "recorder", &readings),
-                            spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
-                        ],
-                        // The live path first: the board sends to its edges in turn, so a
-                        // recorder busy opening its files does not hold a round back from
-                        // the reconstructor (it did: the first second of a take queued rounds
-                        // for up to 20 ms).
-                        cells: reconstructor
-                            .iter()
-                            .map(|r| spawner.edge("board->reconstructor", "reconstructor", r))
-                            .chain([
-                                spawner.edge("board->cell_frames", "recorder", &cells),
-                                spawner.edge("board->synchronizer", "synchronizer", &sync),
-                            ])
-                            .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
-                            .collect(),
-                    },
-                },
-            )
-            .await;
+        // A live reconstructor's rounds come from the board stage: it takes a core when bytes
+        // come as the reconstructor does, or a round waits for a worker behind a recorder.
+        let realtime = spec.reconstruction.as_ref().and_then(|r| r.realtime);
+        let board_args = BoardStageArgs {
+            stage: spawner.stage_context("board"),
+            readout: spec.readout,
+            ne555: spec.ne555,
+            rest_pf: spec.rest_pf,
+            out: BoardOutputs {
+                raw,
+                readings: vec![
+                    spawner.edge("board->board_readings", "recorder", &readings),
+                    spawner.edge("board->synchronizer.clock", "synchronizer", &sync),
+                ],
+                // The live path first: the board sends to its edges in turn, so a
+                // recorder busy opening its files does not hold a round back from
+                // the reconstructor (it did: the first second of a take queued rounds
+                // for up to 20 ms).
+                cells: reconstructor
+                    .iter()
+                    .map(|r| spawner.edge("board->reconstructor", "reconstructor", r))
+                    .chain([
+                        spawner.edge("board->cell_frames", "recorder", &cells),
+                        spawner.edge("board->synchronizer", "synchronizer", &sync),
+                    ])
+                    .chain(spec.reconstruction.iter().flat_map(|r| r.cell_watchers.iter().cloned()))
+                    .collect(),
+            },
+            realtime,
+        };
+        let board = match realtime {
+            Some(_) => spawner.supervise_in_thread::<BoardStage>("board", board_args).await,
+            None => spawner.supervise::<BoardStage>("board", board_args).await,
+        };
         AcquisitionGraph { spawner, board, mocap }
     }
 

@@ -71,6 +71,7 @@ async fn the_board_stage_survives_corruption_and_an_unplug() {
         ne555: params.board.ne555,
         rest_pf,
         out,
+        realtime: None,
     };
     let board = spawner.supervise::<BoardStage>("board", args).await;
 
