@@ -41,4 +41,4 @@ pub use realtime::{LIVE_PRIORITY, RealtimeRefused, current_thread_fifo_priority,
 pub use recorder::{Recorder, RecorderArgs};
 pub use stage::{StageContext, StageRegistry, StageState, StageStatus, heavy, restart_in_place, resume_after_panic};
 pub use stretchcap_schemas::{Clock, ManualClock, SharedClock, SystemClock};
-pub use supervisor::{QueueDepths, SessionSupervisor, Spawner, SupervisorArgs, flush_policy};
+pub use supervisor::{QueueDepths, SessionSupervisor, Spawner, SupervisorArgs, flush_policy, own_threads_available};

@@ -177,17 +177,14 @@ impl Spawner {
     /// not on the runtime's shared workers: for a stage whose latency matters and whose
     /// thread may then be given real-time priority ([`crate::make_current_thread_realtime`]
     /// in its `on_start`). On a current-thread runtime, which cannot drive such a thread, it
-    /// is spawned as usual.
+    /// is spawned as usual ([`own_threads_available`] says which: a caller must not raise
+    /// the priority of a thread the stage then shares).
     pub async fn supervise_in_thread<A>(&self, name: &str, args: A::Args) -> ActorRef<A>
     where
         A: Actor + Message<Drain, Reply = ()>,
         A::Args: Clone + Sync,
     {
-        let threaded = matches!(
-            tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()),
-            Ok(tokio::runtime::RuntimeFlavor::MultiThread)
-        );
-        let actor_ref = self.spawn_stage::<A>(name, args, threaded).await;
+        let actor_ref = self.spawn_stage::<A>(name, args, own_threads_available()).await;
         self.schedule_drain(name, &actor_ref);
         actor_ref
     }
@@ -322,6 +319,15 @@ pub fn flush_policy(c: FlushConfig) -> FlushPolicy {
         segment_rows: c.segment_rows,
         max_pending_rows: c.max_pending_rows,
     }
+}
+
+/// Whether stages can have threads of their own here ([`Spawner::supervise_in_thread`]):
+/// inside a multi-threaded tokio runtime only.
+pub fn own_threads_available() -> bool {
+    matches!(
+        tokio::runtime::Handle::try_current().map(|h| h.runtime_flavor()),
+        Ok(tokio::runtime::RuntimeFlavor::MultiThread)
+    )
 }
 
 #[cfg(test)]

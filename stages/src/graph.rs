@@ -24,7 +24,7 @@ use crate::reconstructor::{
     ReconstructionModel, ReconstructorArgs, ReconstructorOutputs, ReconstructorStage, RezeroHandle,
 };
 use crate::synchronizer::{SyncOutputs, Synchronizer, SynchronizerArgs, WAIT_FOR_THE_END, WarmClocks};
-use stretchcap_actors::{Edge, Rows, Spawner};
+use stretchcap_actors::{Drain, Edge, Rows, Spawner, own_threads_available};
 
 /// What the graph needs to know about the sensor and the mocap.
 #[derive(Clone, Debug)]
@@ -117,6 +117,19 @@ impl GraphSpec {
     }
 }
 
+/// Spawns stage `name` on a thread of its own if it runs under real-time scheduling, else
+/// on the shared workers.
+async fn supervise_live<A>(spawner: &Spawner, name: &str, args: A::Args, realtime: Option<u8>) -> ActorRef<A>
+where
+    A: kameo::Actor + kameo::message::Message<Drain, Reply = ()>,
+    A::Args: Clone + Sync,
+{
+    match realtime {
+        Some(_) => spawner.supervise_in_thread::<A>(name, args).await,
+        None => spawner.supervise::<A>(name, args).await,
+    }
+}
+
 /// The running graph.
 pub struct AcquisitionGraph {
     spawner: Spawner,
@@ -128,6 +141,9 @@ impl AcquisitionGraph {
     /// Spawns the graph under `spawner`, recording into `session`.
     pub async fn spawn(spawner: Spawner, session: &Arc<Session>, spec: GraphSpec) -> AcquisitionGraph {
         spawner.record_events(session).await;
+        // The live path's stages get real-time threads of their own where a thread of
+        // their own can be had; raised on a shared thread, the priority would be everyone's.
+        let realtime = spec.reconstruction.as_ref().and_then(|r| r.realtime).filter(|_| own_threads_available());
         let labeler = match &spec.labeler {
             Some(l) => {
                 let assignments = spawner.recorder::<LabelAssignment>(session).await;
@@ -229,12 +245,9 @@ impl AcquisitionGraph {
                     model: r.model.clone(),
                     live: r.live,
                     out,
-                    realtime: r.realtime,
+                    realtime,
                 };
-                let stage = match r.realtime {
-                    Some(_) => spawner.supervise_in_thread::<ReconstructorStage>("reconstructor", args).await,
-                    None => spawner.supervise::<ReconstructorStage>("reconstructor", args).await,
-                };
+                let stage = supervise_live::<ReconstructorStage>(&spawner, "reconstructor", args, realtime).await;
                 r.rezero.connect(stage.clone(), r.model.baseline.window_s);
                 Some(stage)
             }
@@ -242,9 +255,6 @@ impl AcquisitionGraph {
         };
         let readings = spawner.recorder::<BoardReading>(session).await;
         let cells = spawner.recorder::<CellFrame>(session).await;
-        // A live reconstructor's rounds come from the board stage: it takes a core when bytes
-        // come as the reconstructor does, or a round waits for a worker behind a recorder.
-        let realtime = spec.reconstruction.as_ref().and_then(|r| r.realtime);
         let board_args = BoardStageArgs {
             stage: spawner.stage_context("board"),
             readout: spec.readout,
@@ -272,10 +282,9 @@ impl AcquisitionGraph {
             },
             realtime,
         };
-        let board = match realtime {
-            Some(_) => spawner.supervise_in_thread::<BoardStage>("board", board_args).await,
-            None => spawner.supervise::<BoardStage>("board", board_args).await,
-        };
+        // A live reconstructor's rounds come from the board stage: it takes a core when bytes
+        // come as the reconstructor does, or a round waits for a worker behind a recorder.
+        let board = supervise_live::<BoardStage>(&spawner, "board", board_args, realtime).await;
         AcquisitionGraph { spawner, board, mocap }
     }
 
