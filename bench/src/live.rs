@@ -42,6 +42,8 @@ pub struct LiveFigures {
     pub read_gb_s_cached: f64,
     /// Frames timed per model.
     pub frames: usize,
+    /// Idle time before each frame, ms (0: back to back).
+    pub idle_ms: f64,
     /// One row per model.
     pub models: Vec<LiveModel>,
 }
@@ -103,6 +105,10 @@ pub struct Args {
     /// The precisions each MLP is timed in.
     #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', default_value = "f32,q8"))]
     precisions: Vec<Precision>,
+    /// Idle time before each frame, ms: 0 times the frames back to back; the board's
+    /// ~125 ms between rounds shows what a live round pays after the machine idled.
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 0.0))]
+    idle_ms: f64,
 }
 
 /// Frames whose mesh is checked against the f64 blend.
@@ -161,6 +167,9 @@ fn weight_bytes(regressor: &Regressor, cells: usize, outputs: usize) -> usize {
 
 /// Runs `bench live`.
 pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
+    let idle = std::time::Duration::try_from_secs_f64(a.idle_ms / 1e3).map_err(|_| {
+        stretchcap_workflows::Error::msg(format!("--idle-ms {}: not a time of 0 ms or more", a.idle_ms))
+    })?;
     let loaded = load_scenario(&a.scenario, None)?;
     let model = marker_model(&loaded.layout, None)?;
     let (cells, markers) = (loaded.layout.cells.len(), model.marker_vertices.len());
@@ -192,6 +201,9 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
             let mut mesh_f32_max_mm = 0.0f64;
             for i in 0..a.frames + 10 {
                 let row: Vec<f64> = data.input(rng.random_range(0..data.len())).iter().map(|&c| f64::from(c)).collect();
+                if !idle.is_zero() {
+                    std::thread::sleep(idle);
+                }
                 let t = Instant::now();
                 let m = r.predict(&row)?;
                 let tp = t.elapsed();
@@ -257,6 +269,7 @@ pub fn run(a: Args) -> stretchcap_workflows::Result<LiveFigures> {
         read_gb_s_cached_one_thread: cached_one,
         read_gb_s_cached: cached_all,
         frames: a.frames,
+        idle_ms: a.idle_ms,
         models: rows,
     })
 }
@@ -276,6 +289,9 @@ impl Table for LiveFigures {
             self.read_gb_s_cached_one_thread,
             self.read_gb_s_cached
         );
+        if self.idle_ms > 0.0 {
+            row!(out, "each of the {} frames timed after {} ms idle (`--idle-ms`)", self.frames, self.idle_ms);
+        }
         row!(
             out,
             "| model | weights (MB) | floor from DRAM / from cache (ms) | predict median (ms) | of the DRAM floor | deform median (ms) | total median / p90 / p99 / max (ms) | mesh f32 − f64, max (mm) |"
