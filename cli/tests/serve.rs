@@ -622,12 +622,40 @@ fn serve_rezeroes_the_live_reconstruction_on_request_and_records_it() {
     assert!(r["rounds"].as_u64().unwrap() >= 8, "{r}");
     let gains: Vec<f64> = r["gains"].as_array().unwrap().iter().map(|g| g.as_f64().unwrap()).collect();
     assert_eq!(gains.len(), 92);
-    assert!(gains.iter().all(|g| (0.9..1.1).contains(g)), "gains {:?}", (r["gain_min"].clone(), r["gain_max"].clone()));
+    // Near one, but only as near as the card's rest reading is to the subject's: it comes
+    // from the training rows nearest rest of a moving take (the known answer is below).
+    assert!(
+        gains.iter().all(|g| (0.8..1.25).contains(g)),
+        "gains {:?}",
+        (r["gain_min"].clone(), r["gain_max"].clone())
+    );
     ctl(&url, &["stop", &id]);
     let out = dir.path().join("sessions").join(&id);
     let rows = StreamReader::<BaselineCorrection>::open(&out).unwrap().read_all().unwrap();
     assert_eq!(rows.len(), 1, "{rows:?}");
     assert_eq!(rows[0].trigger, "rezero");
+    // Each gain is the card's rest reading over the cell's median in the window's rounds,
+    // as the session recorded them.
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("model.json")).unwrap()).unwrap();
+    let rest: Vec<f64> = card["rest_cells_pf"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let (from, to) = (rows[0].window_start_ns, rows[0].window_end_ns);
+    let window: Vec<CellFrame> = StreamReader::<CellFrame>::open(&out)
+        .unwrap()
+        .read_all()
+        .unwrap()
+        .into_iter()
+        .filter(|c| (from..=to).contains(&c.host_time_ns.0))
+        .collect();
+    assert_eq!(window.len(), rows[0].rounds as usize, "the window's rounds as recorded");
+    for (cell, (&expected, &gain)) in rest.iter().zip(&rows[0].gains).enumerate() {
+        let median =
+            stretchcap_learn::calibrate::median(&mut window.iter().map(|c| c.cells_pf[cell]).collect::<Vec<_>>());
+        assert!(
+            (gain - expected / median).abs() < 1e-12 * gain.abs(),
+            "cell {cell}: gain {gain}, rest {expected} over {median}"
+        );
+    }
     // The same gains (JSON's decimal text rounds the last bit).
     assert!(rows[0].gains.iter().zip(&gains).all(|(a, b)| (a - b).abs() < 1e-12), "{:?}", rows[0].gains);
     let events = StreamReader::<PipelineEvent>::open(&out).unwrap().read_all().unwrap();
