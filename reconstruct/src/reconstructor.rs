@@ -37,6 +37,10 @@ pub struct Reconstructor {
     vertices: usize,
     previous: Option<Mat<f64>>,
     baseline: BaselineTracker,
+    /// The last round's corrected cells, for [`Reconstructor::warm`].
+    last_cells: Option<Vec<f64>>,
+    /// The last mesh step's handle targets, for [`Reconstructor::warm`].
+    last_targets: Option<Vec<HandleTarget>>,
 }
 
 impl Reconstructor {
@@ -68,7 +72,16 @@ impl Reconstructor {
             },
         )?;
         let baseline = BaselineTracker::new(regressor.n_inputs(), BaselineParams::default(), None, None);
-        Ok(Reconstructor { regressor, model, params, vertices: mesh.len(), previous: None, baseline })
+        Ok(Reconstructor {
+            regressor,
+            model,
+            params,
+            vertices: mesh.len(),
+            previous: None,
+            baseline,
+            last_cells: None,
+            last_targets: None,
+        })
     }
 
     /// Keeps the cells' baselines with `params`: `expected_rest_pf` is the rest reading the
@@ -108,6 +121,7 @@ impl Reconstructor {
         let mut corrected = cells_pf.to_vec();
         self.baseline.correct(&mut corrected);
         let markers = self.predict(&corrected)?;
+        self.last_cells = Some(corrected);
         let change = self.baseline.observe(host_time_ns, cells_pf, &markers);
         Ok((markers, change))
     }
@@ -163,7 +177,23 @@ impl Reconstructor {
         let solution = self.model.solve(&targets, self.previous.as_ref(), self.params.iterations)?;
         let vertices = self.model.positions(&solution.transforms);
         self.previous = Some(solution.transforms);
+        self.last_targets = Some(targets);
         Ok(vertices)
+    }
+
+    /// Runs the last round's prediction and mesh step again and throws the results away, so
+    /// that the next round finds the weights, the factorization and the blend's coordinates
+    /// in cache (and the pool's threads awake). It changes nothing a round computes: the
+    /// warm start, the baseline and the markers stay as the last round left them. Before a
+    /// first round it does nothing. Returns whether it ran.
+    pub fn warm(&mut self) -> Result<bool, ReconstructError> {
+        let (Some(cells), Some(targets)) = (&self.last_cells, &self.last_targets) else {
+            return Ok(false);
+        };
+        std::hint::black_box(self.predict(cells)?);
+        let solution = self.model.solve(targets, self.previous.as_ref(), self.params.iterations)?;
+        std::hint::black_box(self.model.positions(&solution.transforms));
+        Ok(true)
     }
 
     /// The last frame's mesh with every vertex blended in f64
@@ -178,5 +208,6 @@ impl Reconstructor {
     /// starts from the rest mesh.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.last_targets = None;
     }
 }

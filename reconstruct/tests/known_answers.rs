@@ -119,3 +119,27 @@ fn wrong_shapes_are_refused_with_what_differs() {
     let e = r.deform(&[[0.0; 3]; 3]).unwrap_err();
     assert!(e.to_string().contains("3 marker positions for 4"), "{e}");
 }
+
+#[test]
+fn warming_between_rounds_changes_nothing_a_round_computes() {
+    let mesh = plate(8);
+    let markers = [0u32, 7, 27, 36, 56, 63];
+    let rounds = [[1.0, 2.0, 3.0], [-2.0, 0.5, 1.0], [0.5, -1.0, 2.0]];
+    let run = |warms: usize| {
+        let model = translating_model(&mesh, &markers);
+        let mut r = Reconstructor::new(model, &mesh, &markers, ReconstructParams::default()).unwrap();
+        assert!(!r.warm().unwrap(), "nothing to warm before a first round");
+        let mut out = Vec::new();
+        for (t, cells) in rounds.iter().enumerate() {
+            let (m, _) = r.predict_round(t as u64 * 125_000_000, cells).unwrap();
+            out.push((m.clone(), r.deform(&m).unwrap()));
+            for _ in 0..warms {
+                assert!(r.warm().unwrap());
+            }
+        }
+        r.reset();
+        assert!(!r.warm().unwrap(), "a reset leaves no warm start to run again");
+        out
+    };
+    assert_eq!(run(3), run(0), "the same markers and meshes to the bit");
+}

@@ -246,6 +246,8 @@ impl AcquisitionGraph {
                     live: r.live,
                     out,
                     realtime,
+                    // A live path with real-time threads of its own also keeps them warm.
+                    warm: realtime.is_some(),
                 };
                 let stage = supervise_live::<ReconstructorStage>(&spawner, "reconstructor", args, realtime).await;
                 r.rezero.connect(stage.clone(), r.model.baseline.window_s);

@@ -8,7 +8,7 @@
 //!   [`synchronizer`];
 //! * learning: [`labeler`] (batch or online; [`label_take`] turns its results into rows),
 //!   [`trainer`] (over [`training_data`]), [`reconstructor`] (with
-//!   [`reconstruction_model`] to load one);
+//!   [`reconstruction_model`] to load one, and [`warm_ups`] to keep its live path warm);
 //! * wiring: [`graph`] builds the acquisition graph, [`lab`] reads what a lab config names.
 
 pub mod board;
@@ -27,3 +27,4 @@ pub mod source_switch;
 pub mod synchronizer;
 pub mod trainer;
 pub mod training_data;
+pub mod warm_ups;

@@ -6,6 +6,7 @@
 //! cells' baselines over the next rounds; it replies when they are in.
 
 use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use kameo::actor::{Actor, ActorRef, ReplyRecipient, WeakActorRef};
@@ -23,6 +24,7 @@ use stretchcap_schemas::streams::{
 
 pub use stretchcap_reconstruct::BaselineParams;
 
+use crate::warm_ups::WarmUpWindow;
 use stretchcap_actors::heavy;
 use stretchcap_actors::{Drain, Edge, Rows, StageContext, make_current_thread_realtime, resume_after_panic};
 
@@ -91,6 +93,19 @@ pub struct ReconstructorArgs {
     /// runs at normal priority and records why as an error event. `None`: the runtime's
     /// workers and the shared pool, as every other stage.
     pub realtime: Option<u8>,
+    /// Between live rounds, warm the live path: from a little before the next round can
+    /// come until it is overdue, run the last round's work again every few milliseconds and
+    /// throw it away ([`crate::warm_ups`]), so that the round finds its weights in cache. It
+    /// changes no output. Off in a replay.
+    pub warm: bool,
+}
+
+/// Runs the last round's work again and throws it away (see [`crate::warm_ups`]); sent by
+/// the stage's own timer, ignored once a newer round came.
+#[derive(Clone, Copy, Debug)]
+pub struct WarmUp {
+    /// The round the warm-up follows.
+    pub after_round: u64,
 }
 
 /// Re-zero every cell's baseline over the next rounds (the user holds the rest pose); the
@@ -179,6 +194,10 @@ pub struct ReconstructorStage {
     replay_rezeros: std::collections::VecDeque<u64>,
     /// The live path's own pool, if it runs under real-time scheduling.
     pool: Option<rayon::ThreadPool>,
+    /// Recent rounds' host times, for the warm-ups' window.
+    window: WarmUpWindow,
+    /// The last round taken up; a warm-up timer of an older one stops.
+    latest_round: Arc<AtomicU64>,
 }
 
 impl Actor for ReconstructorStage {
@@ -199,7 +218,16 @@ impl Actor for ReconstructorStage {
         }
         let replay_rezeros = m.replay_rezeros.iter().copied().collect();
         let pool = args.realtime.and_then(|priority| realtime_pool(&args.stage, priority));
-        Ok(ReconstructorStage { args, reconstructor, board_epoch: None, rezero: None, replay_rezeros, pool })
+        Ok(ReconstructorStage {
+            args,
+            reconstructor,
+            board_epoch: None,
+            rezero: None,
+            replay_rezeros,
+            pool,
+            window: WarmUpWindow::default(),
+            latest_round: Arc::new(AtomicU64::new(u64::MAX)),
+        })
     }
 
     async fn on_panic(
@@ -269,6 +297,33 @@ async fn fan_out<R: Clone + Send + 'static>(edges: &[Edge<Rows<R>>], rows: Vec<R
 }
 
 impl ReconstructorStage {
+    /// Starts the warm-ups before the round after `last` (a live stage with `warm` on): a
+    /// timer task sends [`WarmUp`]s at the window's times until a newer round is taken up.
+    /// A warm-up the mailbox has no room for is skipped: rounds come first.
+    fn schedule_warm_ups(&mut self, last: &CellFrame, me: WeakActorRef<Self>) {
+        self.window.round(last.host_time_ns.0);
+        self.latest_round.store(last.round_seq, Ordering::Relaxed);
+        let times = self.window.times();
+        if times.is_empty() {
+            return;
+        }
+        let (clock, latest, round) =
+            (self.args.stage.events().clock().clone(), self.latest_round.clone(), last.round_seq);
+        tokio::spawn(async move {
+            for at in times {
+                tokio::time::sleep(std::time::Duration::from_nanos(at.saturating_sub(clock.now().0))).await;
+                let Some(me) = me.upgrade().filter(|_| latest.load(Ordering::Relaxed) == round) else {
+                    return;
+                };
+                if let Err(SendError::ActorNotRunning(_) | SendError::ActorStopped) =
+                    me.tell(WarmUp { after_round: round }).try_send()
+                {
+                    return;
+                }
+            }
+        });
+    }
+
     /// One round through the model and the deformation, timed on the stage's clock, with
     /// the baseline correction's change if the round made one.
     fn reconstruct(
@@ -280,6 +335,7 @@ impl ReconstructorStage {
         let start = clock.now().0;
         if self.board_epoch.is_some_and(|e| e != c.board_epoch) {
             self.reconstructor.reset();
+            self.window.clear();
         }
         self.board_epoch = Some(c.board_epoch);
         if self.replay_rezeros.front() == Some(&c.host_time_ns.0) {
@@ -389,7 +445,7 @@ impl Message<Rezero> for ReconstructorStage {
 impl Message<Rows<CellFrame>> for ReconstructorStage {
     type Reply = ();
 
-    async fn handle(&mut self, msg: Rows<CellFrame>, _: &mut Context<Self, ()>) {
+    async fn handle(&mut self, msg: Rows<CellFrame>, ctx: &mut Context<Self, ()>) {
         let (mut predictions, mut meshes, mut latency, mut corrections) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for c in &msg.0 {
@@ -410,10 +466,31 @@ impl Message<Rows<CellFrame>> for ReconstructorStage {
             }
         }
         self.args.stage.meters().add("reconstructor.meshes", meshes.len() as u64);
+        if let Some(last) = msg.0.last().filter(|_| self.args.live && self.args.warm) {
+            self.schedule_warm_ups(last, ctx.actor_ref().downgrade());
+        }
         fan_out(&self.args.out.predictions, predictions).await;
         fan_out(&self.args.out.meshes, meshes).await;
         fan_out(&self.args.out.latency, latency).await;
         fan_out(&self.args.out.corrections, corrections).await;
+    }
+}
+
+impl Message<WarmUp> for ReconstructorStage {
+    type Reply = ();
+
+    async fn handle(&mut self, msg: WarmUp, _: &mut Context<Self, ()>) {
+        if self.latest_round.load(Ordering::Relaxed) != msg.after_round {
+            return;
+        }
+        let (r, pool) = (&mut self.reconstructor, self.pool.as_ref());
+        match heavy(|| in_pool(pool, || r.warm())) {
+            Ok(true) => self.args.stage.meters().add("reconstructor.warm_ups", 1),
+            Ok(false) => {}
+            Err(e) => {
+                self.args.stage.emit(EventKind::Error, 1, format!("warming after round {}: {e}", msg.after_round))
+            }
+        }
     }
 }
 

@@ -107,6 +107,7 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
             corrections: vec![],
         },
         realtime: None,
+        warm: false,
     };
     let stage = spawner.supervise::<ReconstructorStage>("reconstructor", args).await;
 
@@ -190,6 +191,7 @@ async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_record
             ..ReconstructorOutputs::default()
         },
         realtime: None,
+        warm: false,
     };
     let handle = RezeroHandle::default();
     assert!(matches!(handle.rezero("test").await, Err(stretchcap_stages::reconstructor::RezeroFailed::NotRunning)));
@@ -244,8 +246,12 @@ async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_record
 async fn a_realtime_live_path_runs_fifo_on_threads_of_its_own_and_makes_the_same_meshes() {
     let shared = realtime_run(None).await;
     let own = realtime_run(Some(stretchcap_actors::LIVE_PRIORITY)).await;
-    assert_eq!(shared.meshes.len(), 2);
-    assert_eq!(own.meshes, shared.meshes, "the same vertices to the bit");
+    assert_eq!(shared.meshes.len(), 4);
+    assert_eq!(own.meshes, shared.meshes, "the same vertices to the bit, warmed between rounds or not");
+    assert_eq!(shared.warm_ups, 0.0);
+    // The rounds come 100 ms apart (on the stage's clock), 150 ms apart in real time; from the
+    // third on, the window opens 95 ms after a round.
+    assert!(own.warm_ups >= 1.0, "no warm-up between rounds");
     assert!(shared.fifo.is_empty() && shared.refusals.is_empty());
     if own.refusals.is_empty() {
         let pool: Vec<_> = own.fifo.iter().filter(|(name, _)| name.starts_with("live-")).collect();
@@ -264,8 +270,11 @@ struct RealtimeRun {
     /// The process's threads under SCHED_FIFO while the stage ran: name and priority.
     fifo: Vec<(String, i32)>,
     refusals: Vec<String>,
+    warm_ups: f64,
 }
 
+/// Four rounds through a live stage, 100 ms apart on its clock and 150 ms apart in real
+/// time; `realtime` also turns the warm-ups on, as a live graph does.
 async fn realtime_run(realtime: Option<u8>) -> RealtimeRun {
     let (model, _, _) = shifting_model();
     let tmp = tempfile::tempdir().unwrap();
@@ -287,17 +296,22 @@ async fn realtime_run(realtime: Option<u8>) -> RealtimeRun {
             ..ReconstructorOutputs::default()
         },
         realtime,
+        warm: realtime.is_some(),
     };
     let stage = match realtime {
         Some(_) => spawner.supervise_in_thread::<ReconstructorStage>("reconstructor", args).await,
         None => spawner.supervise::<ReconstructorStage>("reconstructor", args).await,
     };
-    for r in [frame(0, 1, 1000, [1.1, 1.0, 0.9], CELLS), frame(0, 2, 1125, [1.5, 1.0, 0.8], CELLS)] {
+    let firsts = [[1.1, 1.0, 0.9], [1.5, 1.0, 0.8], [0.9, 1.2, 1.0], [1.0, 0.7, 1.3]];
+    for (k, first) in firsts.into_iter().enumerate() {
+        let r = frame(0, k as u64 + 1, 1000 + 100 * k as u64, first, CELLS);
         clock.set(HostTimeNs(r.host_time_ns.0 + 1_000_000));
         stage.tell(Rows(vec![r])).await.unwrap();
         stage.ask(Drain).await.unwrap();
+        tokio::time::sleep(std::time::Duration::from_millis(150)).await;
     }
     let fifo = fifo_threads();
+    let warm_ups = spawner.events().meters().get("reconstructor.warm_ups").unwrap_or(0.0);
     spawner.shutdown().await;
     session.close(serde_json::json!({})).unwrap();
     let meshes = StreamReader::<ReconstructedMesh>::open(&dir).unwrap().read_all().unwrap();
@@ -310,6 +324,7 @@ async fn realtime_run(realtime: Option<u8>) -> RealtimeRun {
             .filter(|e| e.stage == "reconstructor" && e.kind == EventKind::Error)
             .map(|e| e.detail)
             .collect(),
+        warm_ups,
     }
 }
 
