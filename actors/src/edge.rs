@@ -10,6 +10,7 @@ use stretchcap_settings::FullQueue;
 
 use crate::error::SpineError;
 use crate::events::EventSink;
+use crate::messages::Rows;
 
 /// Minimum time between two drop/backpressure events of one edge (they are aggregated).
 const REPORT_EVERY_NS: u64 = 100_000_000;
@@ -152,5 +153,19 @@ impl<M: Send + 'static> Edge<M> {
     /// Records every drop and wait not yet reported (call before shutdown).
     pub fn report(&self) {
         self.maybe_report(true);
+    }
+}
+
+/// Sends `rows` down every edge in order: a copy to each but the last, which gets the rows
+/// themselves (one copy fewer than cloning for each; an empty batch is not sent).
+pub async fn fan_out<R: Clone + Send + 'static>(edges: &[Edge<Rows<R>>], rows: Vec<R>) {
+    if rows.is_empty() {
+        return;
+    }
+    if let Some((last, rest)) = edges.split_last() {
+        for e in rest {
+            let _ = e.send(Rows(rows.clone())).await;
+        }
+        let _ = last.send(Rows(rows)).await;
     }
 }

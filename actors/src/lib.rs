@@ -31,7 +31,7 @@ mod recorder;
 mod stage;
 mod supervisor;
 
-pub use edge::{Edge, EdgeStats};
+pub use edge::{Edge, EdgeStats, fan_out};
 pub use error::{SpineError, error_chain};
 pub use events::EventSink;
 pub use messages::{CloseStream, Drain, Rows};

@@ -299,15 +299,32 @@ impl Spawner {
             obj.insert("events_emitted".into(), self.events.emitted().into());
             obj.insert("events_lost".into(), self.events.lost().into());
         }
+        // The streams close at once, each compacting its write-ahead log on a worker of its
+        // own: one after another they kept one core busy and the other idle for most of a
+        // replay's close (`docs/benchmarks.md`, acquisition). The events stream closes last,
+        // so that what the others report while closing is recorded.
         let closers = std::mem::take(&mut *self.closers.lock().unwrap_or_else(|p| p.into_inner()));
-        for (name, closer) in closers.iter().rev() {
-            if closer.ask(CloseStream).await.is_err() {
-                tracing::warn!(stage = %name, "could not close its stream: not running");
-            }
+        let events_stream = format!("recorder.{}", PipelineEvent::STREAM);
+        let (events_closers, closers): (Vec<_>, Vec<_>) =
+            closers.into_iter().partition(|(name, _)| *name == events_stream);
+        let mut closing = tokio::task::JoinSet::new();
+        for (name, closer) in closers {
+            closing.spawn(close_stream(name, closer));
+        }
+        while closing.join_next().await.is_some() {}
+        for (name, closer) in events_closers {
+            close_stream(name, closer).await;
         }
         let _ = self.supervisor.stop_gracefully().await;
         self.supervisor.wait_for_shutdown().await;
         status
+    }
+}
+
+/// Asks recorder `name` to close its stream, and says so if it could not.
+async fn close_stream(name: String, closer: ReplyRecipient<CloseStream, (), Infallible>) {
+    if closer.ask(CloseStream).await.is_err() {
+        tracing::warn!(stage = %name, "could not close its stream: not running");
     }
 }
 

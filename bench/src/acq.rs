@@ -10,6 +10,7 @@ use stretchcap_actors::Pace;
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_emulators::record::record_world;
 use stretchcap_emulators::shipped::load_scenario;
+use stretchcap_schemas::streams::{RawDatagram, RawSerialChunk};
 use stretchcap_sessions::{Anchors, FlushPolicy, Session};
 use stretchcap_sim::{Scenario, World, WorldParams};
 use stretchcap_stages::graph::{AcquisitionGraph, GraphSpec};
@@ -36,6 +37,8 @@ pub struct AcquisitionFigures {
     /// Of the wall time, the shutdown after it: draining every stage and closing every
     /// stream (the write-ahead logs compacted into Parquet segments), s.
     pub drain_s: f64,
+    /// Every repeat's wall time, s, in the order they ran.
+    pub wall_s_runs: Vec<f64>,
     /// Mocap frames recorded per second.
     pub mocap_frames_per_s: f64,
     /// Board rounds recorded per second.
@@ -52,8 +55,10 @@ pub struct AcquisitionFigures {
     pub lost: u64,
 }
 
-/// Runs the benchmark on `seconds` of the `scenario` take.
-pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<AcquisitionFigures> {
+/// Runs the benchmark on `seconds` of the `scenario` take, replayed `repeats` times (at
+/// least once) into a fresh session each; the figures are the repeat of median wall time's,
+/// with every repeat's wall time beside them.
+pub fn run(scenario: &str, seconds: f64, repeats: usize) -> stretchcap_workflows::Result<AcquisitionFigures> {
     let l = load_scenario(scenario, None)?;
     let s = Scenario::new(l.spec.clone(), &l.layout, l.mesh.clone(), 1, seconds)?;
     let dir = tempfile::tempdir()?;
@@ -66,17 +71,65 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
     let summary = record_world(World::new(s, &l.layout, WorldParams::default(), 1), &source, "127.0.0.1:1511", |_| {})?;
     source.close(serde_json::json!({}))?;
     let (serial, datagrams) = read_raw(source.dir())?;
+    let sensor = &l.spec.sensor;
+    let params = WorldParams::default();
+    let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
+    let mut runs = Vec::new();
+    for i in 0..repeats.max(1) {
+        let out = dir.path().join(format!("out-{i}"));
+        runs.push(replay_once(serial.clone(), datagrams.clone(), spec.clone(), &out)?);
+        // A repeat's session is not needed once counted; the next should not find a full page cache.
+        std::fs::remove_dir_all(&out)?;
+    }
+    let lost = runs.iter().map(|r| r.lost).max().unwrap_or(0);
+    let wall_s_runs: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
+    runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+    let r = &runs[runs.len() / 2];
+    let (x_mocap, x_board) = (r.frames / r.wall_s / crate::PAPER_MOCAP_HZ, r.rounds / r.wall_s / 8.0);
+    Ok(AcquisitionFigures {
+        scenario: scenario.to_string(),
+        seconds,
+        take_rounds: summary.rounds,
+        take_mocap_frames: summary.mocap_frames,
+        wall_s: r.wall_s,
+        feed_s: r.feed_s,
+        drain_s: r.wall_s - r.feed_s,
+        wall_s_runs,
+        mocap_frames_per_s: r.frames / r.wall_s,
+        board_rounds_per_s: r.rounds / r.wall_s,
+        readings_per_s: r.readings / r.wall_s,
+        x_mocap_100_hz: x_mocap,
+        x_board_8_hz: x_board,
+        x_paper: x_mocap.min(x_board),
+        lost,
+    })
+}
+
+/// One replay's times and what it recorded.
+struct Run {
+    wall_s: f64,
+    feed_s: f64,
+    frames: f64,
+    rounds: f64,
+    readings: f64,
+    lost: u64,
+}
+
+/// Replays the raw rows through a fresh graph at full speed into a new session at `out`.
+fn replay_once(
+    serial: Vec<RawSerialChunk>,
+    datagrams: Vec<RawDatagram>,
+    spec: GraphSpec,
+    out: &std::path::Path,
+) -> stretchcap_workflows::Result<Run> {
     let (chunks, packets) = (serial.len() as u64, datagrams.len() as u64);
-    let config = Arc::new(stretchcap_settings::SessionConfig::new("bench", dir.path()));
+    let config = Arc::new(stretchcap_settings::SessionConfig::new("bench", out));
     let recorded = Session::create(
-        &dir.path().join("out"),
+        out,
         serde_json::json!({}),
         Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
         stretchcap_actors::flush_policy(config.flush),
     )?;
-    let sensor = &l.spec.sensor;
-    let params = WorldParams::default();
-    let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let t0 = Instant::now();
     let stats = rt.block_on(async {
@@ -88,7 +141,6 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
         (stats, status, fed)
     });
     let wall = t0.elapsed().as_secs_f64();
-    let feed_s = stats.2;
     recorded.close(stats.1).context("closing")?;
     let inspect = stretchcap_sessions::inspect(recorded.dir())?;
     let rows = |n: &str| inspect.streams.iter().find(|s| s.name == n).map_or(0, |s| s.rows);
@@ -97,23 +149,12 @@ pub fn run(scenario: &str, seconds: f64) -> stretchcap_workflows::Result<Acquisi
     let lost = chunks.saturating_sub(rows("raw_serial"))
         + packets.saturating_sub(rows("raw_natnet"))
         + packets.saturating_sub(rows("mocap_frames"));
-    let (frames, rounds, readings) =
-        (rows("mocap_frames") as f64, rows("cell_frames") as f64, rows("board_readings") as f64);
-    let (x_mocap, x_board) = (frames / wall / crate::PAPER_MOCAP_HZ, rounds / wall / 8.0);
-    Ok(AcquisitionFigures {
-        scenario: scenario.to_string(),
-        seconds,
-        take_rounds: summary.rounds,
-        take_mocap_frames: summary.mocap_frames,
+    Ok(Run {
         wall_s: wall,
-        feed_s,
-        drain_s: wall - feed_s,
-        mocap_frames_per_s: frames / wall,
-        board_rounds_per_s: rounds / wall,
-        readings_per_s: readings / wall,
-        x_mocap_100_hz: x_mocap,
-        x_board_8_hz: x_board,
-        x_paper: x_mocap.min(x_board),
+        feed_s: stats.2,
+        frames: rows("mocap_frames") as f64,
+        rounds: rows("cell_frames") as f64,
+        readings: rows("board_readings") as f64,
         lost,
     })
 }
@@ -142,6 +183,10 @@ impl Table for AcquisitionFigures {
             self.readings_per_s,
             self.lost
         );
+        if self.wall_s_runs.len() > 1 {
+            let walls: Vec<String> = self.wall_s_runs.iter().map(|w| format!("{w:.2}")).collect();
+            row!(out, "\n{} replays, wall s in turn: {}; the table is the median's.", walls.len(), walls.join(", "));
+        }
         Ok(())
     }
 }

@@ -72,8 +72,9 @@ fn every_bench_prints_one_json_document_with_its_figures() {
     assert!(v["write_rows_per_s"].as_f64().unwrap() > 0.0 && v["rows"] == 5000, "{v}");
     let v = bench(&["sensor", layout.to_str().unwrap(), "--rounds", "20"]);
     assert_eq!(v["layouts"][0]["cells"], 6, "{v}");
-    let v = bench(&["acquisition", "--scenario", "wrist", "--seconds", "3"]);
+    let v = bench(&["acquisition", "--scenario", "wrist", "--seconds", "3", "--repeats", "2"]);
     assert!(v["x_paper"].as_f64().unwrap() > 0.0, "{v}");
+    assert_eq!(v["wall_s_runs"].as_array().map(Vec::len), Some(2), "{v}");
     assert_eq!(v["lost"], 0, "{v}");
     let v = bench(&["sim", "wrist", "--seconds", "2"]);
     assert_eq!(v["scenarios"][0]["scenario"], "wrist", "{v}");

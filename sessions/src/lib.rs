@@ -44,4 +44,4 @@ pub use reader::{SegmentInfo, StreamReader, list_segments};
 pub use recovery::{RecoveredWal, RecoveryReport};
 pub use segment::ROW_GROUP_ROWS;
 pub use session::{REPLACED_DIR, Session, SetAside, stream_names};
-pub use writer::{FlushReport, StreamStats, StreamWriter};
+pub use writer::{FlushReport, SEGMENT_BYTES, StreamStats, StreamWriter};

@@ -47,6 +47,11 @@ impl WalWriter {
         self.rows
     }
 
+    /// Bytes written so far (intact batches and the header).
+    pub fn bytes(&self) -> u64 {
+        self.good_len
+    }
+
     /// Appends `batch` and makes it durable (write, fsync). On failure the file is cut
     /// back to its last intact batch and stays usable.
     pub fn append_durable(&mut self, batch: &RecordBatch) -> Result<(), SessionError> {

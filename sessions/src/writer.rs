@@ -40,6 +40,13 @@ pub struct StreamStats {
     pub lost_rows: u64,
 }
 
+/// A WAL is compacted into a segment once it holds this many bytes, whatever its rows.
+/// A raw datagram's row is ~20 times a board reading's, so a mocap stream that never
+/// reached `segment_rows` was compacted whole at close: in a 600 s replay the close spent
+/// twice the CPU it does with this bound (`docs/benchmarks.md`, acquisition). About 5 MB of
+/// Parquet under zstd.
+pub const SEGMENT_BYTES: u64 = 16 << 20;
+
 /// The longest wait between two tries of a failing flush, ns.
 const RETRY_MAX_NS: u64 = 5_000_000_000;
 
@@ -177,7 +184,7 @@ impl<R: StreamRecord> StreamWriter<R> {
         self.stats.durable_rows += rows as u64;
         self.stats.flushes += 1;
         self.stats.bytes += batch.get_array_memory_size() as u64;
-        if self.wal.as_ref().is_some_and(|w| w.rows() >= self.policy.segment_rows) {
+        if self.wal.as_ref().is_some_and(|w| w.rows() >= self.policy.segment_rows || w.bytes() >= SEGMENT_BYTES) {
             self.rotate()?;
         }
         Ok(Some(FlushReport { rows, durable_rows: self.stats.durable_rows }))

@@ -95,6 +95,35 @@ fn rows_roundtrip_across_segments_in_order() {
 }
 
 #[test]
+fn a_wal_becomes_a_segment_at_its_byte_bound_before_its_row_bound() {
+    use stretchcap_schemas::streams::RawDatagram;
+    use stretchcap_sessions::SEGMENT_BYTES;
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    // 64 KiB rows, flushed 16 at a time: 1 MiB a flush, far below the row bound.
+    let session = new_session(
+        &dir,
+        FlushPolicy { rows: 16, interval_ms: 100_000, segment_rows: 1_000_000, ..FlushPolicy::default() },
+    );
+    let row =
+        |i: u64| RawDatagram { host_time_ns: HostTimeNs(i), seq: i, source: "a".into(), bytes: vec![i as u8; 1 << 16] };
+    let mut w = ok(session.writer::<RawDatagram>());
+    let rows = 16 * (SEGMENT_BYTES >> 20) * 2 + 3;
+    for i in 0..rows {
+        ok(w.append(row(i), HostTimeNs(i)));
+    }
+    let stats = ok(w.close());
+    ok(session.close(serde_json::json!({"ok": true})));
+    // Each WAL reaches 16 MiB at its 16th flush (the rows' bytes alone are 16 MiB, its
+    // header and the other columns put it past): segments of 256, 256 and the 3 rows left.
+    let segments = ok(list_segments(&dir, RawDatagram::STREAM));
+    assert_eq!((stats.segments, segments.len()), (3, 3), "{segments:?}");
+    let back = ok(ok(StreamReader::<RawDatagram>::open(&dir)).read_all());
+    assert_eq!(back.len() as u64, rows);
+    assert!(back.iter().enumerate().all(|(i, r)| r == &row(i as u64)));
+}
+
+#[test]
 fn a_large_segment_is_written_in_bounded_row_groups_and_reads_back_in_order() {
     let tmp = ok(tempfile::tempdir());
     let dir = tmp.path().join("s");

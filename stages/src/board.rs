@@ -11,7 +11,7 @@ use stretchcap_schemas::streams::{BoardReading, CellFrame, EventKind, RawSerialC
 use stretchcap_sensor::Readout;
 use stretchcap_sensor::physics::Ne555;
 
-use stretchcap_actors::{Drain, Edge, Rows, StageContext};
+use stretchcap_actors::{Drain, Edge, Rows, StageContext, fan_out};
 
 /// Bytes read from the board's port (or replayed from `raw_serial`).
 #[derive(Clone, Debug, PartialEq)]
@@ -107,9 +107,7 @@ impl BoardStage {
             return;
         }
         self.args.stage.meters().add("board.rounds", frames.len() as u64);
-        for edge in &self.args.out.cells {
-            let _ = edge.send(Rows(frames.clone())).await;
-        }
+        fan_out(&self.args.out.cells, frames).await;
     }
 
     async fn handle_outputs(&mut self, outputs: Vec<RoundOutput>) {
@@ -140,11 +138,7 @@ impl BoardStage {
                 }
             }
         }
-        if !readings.is_empty() {
-            for edge in &self.args.out.readings {
-                let _ = edge.send(Rows(readings.clone())).await;
-            }
-        }
+        fan_out(&self.args.out.readings, readings).await;
         self.emit_cells(cells).await;
     }
 }

@@ -11,7 +11,7 @@ use stretchcap_protocol::natnet::{self, FrameOfData, NatNetVersion, Packet, Serv
 use stretchcap_schemas::streams::{EventKind, MocapFrame, MocapMarker, RawDatagram};
 use stretchcap_schemas::{FrameIndex, HostTimeNs};
 
-use stretchcap_actors::{Drain, Edge, Rows, StageContext};
+use stretchcap_actors::{Drain, Edge, Rows, StageContext, fan_out};
 
 /// A datagram from the mocap server (or replayed from `raw_natnet`).
 #[derive(Clone, Debug, PartialEq)]
@@ -150,9 +150,7 @@ impl MocapStage {
         }
         if !frames.is_empty() {
             self.args.stage.meters().add("mocap.frames", frames.len() as u64);
-            for edge in &self.args.out.frames {
-                let _ = edge.send(Rows(frames.clone())).await;
-            }
+            fan_out(&self.args.out.frames, frames).await;
         }
     }
 

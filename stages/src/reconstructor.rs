@@ -26,7 +26,7 @@ pub use stretchcap_reconstruct::BaselineParams;
 
 use crate::warm_ups::WarmUpWindow;
 use stretchcap_actors::heavy;
-use stretchcap_actors::{Drain, Edge, Rows, StageContext, make_current_thread_realtime, resume_after_panic};
+use stretchcap_actors::{Drain, Edge, Rows, StageContext, fan_out, make_current_thread_realtime, resume_after_panic};
 
 /// Where the reconstructor sends what it makes.
 #[derive(Clone, Debug, Default)]
@@ -280,19 +280,6 @@ fn in_pool<T: Send>(pool: Option<&rayon::ThreadPool>, f: impl FnOnce() -> T + Se
     match pool {
         Some(p) => p.install(f),
         None => f(),
-    }
-}
-
-/// Sends a copy of `rows` down every edge but the last, which gets the rows themselves.
-async fn fan_out<R: Clone + Send + 'static>(edges: &[Edge<Rows<R>>], rows: Vec<R>) {
-    if rows.is_empty() {
-        return;
-    }
-    if let Some((last, rest)) = edges.split_last() {
-        for e in rest {
-            let _ = e.send(Rows(rows.clone())).await;
-        }
-        let _ = last.send(Rows(rows)).await;
     }
 }
 

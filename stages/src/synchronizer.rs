@@ -23,7 +23,7 @@ use stretchcap_schemas::streams::{
     BoardReading, CellFrame, ClockEstimate, EventKind, MocapFrame, SyncQuality, SyncedFrame, SyncedMarker,
 };
 
-use stretchcap_actors::{Drain, Edge, Rows, StageContext};
+use stretchcap_actors::{Drain, Edge, Rows, StageContext, fan_out};
 
 /// Where the synchronizer sends what it makes.
 #[derive(Clone, Debug)]
@@ -252,9 +252,7 @@ impl Synchronizer {
             let meters = self.args.stage.meters();
             meters.add("sync.frames", out.len() as u64);
             meters.add("sync.good", out.iter().filter(|f| f.quality == SyncQuality::Good).count() as u64);
-            for e in &self.args.out.synced {
-                let _ = e.send(Rows(out.clone())).await;
-            }
+            fan_out(&self.args.out.synced, out).await;
         }
         if !estimates.is_empty() {
             for e in &estimates {

@@ -58,6 +58,9 @@ pub enum BenchCommand {
         /// Simulated seconds.
         #[arg(long, default_value_t = 60.0)]
         seconds: f64,
+        /// Replays of the one simulated take (the figures are the median's).
+        #[arg(long, default_value_t = 1)]
+        repeats: usize,
     },
     /// Simulated seconds per wall second for each scenario, bare and recorded to a session.
     Sim {
@@ -126,8 +129,8 @@ pub fn run(BenchArgs { command, json }: BenchArgs) -> anyhow::Result<()> {
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => {
             show("sensor", stretchcap_bench::sensor(&layouts, sigma_pf, rounds, seed)?, json)
         }
-        BenchCommand::Acquisition { scenario, seconds } => {
-            show("acquisition", stretchcap_bench::acquisition(&scenario, seconds)?, json)
+        BenchCommand::Acquisition { scenario, seconds, repeats } => {
+            show("acquisition", stretchcap_bench::acquisition(&scenario, seconds, repeats)?, json)
         }
         BenchCommand::Sim { scenarios, seconds, seed } => {
             show("sim", stretchcap_bench::sim(&scenarios, seconds, seed)?, json)
