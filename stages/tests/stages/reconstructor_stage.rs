@@ -75,24 +75,32 @@ fn shifting_model() -> (ReconstructionModel, Vec<[f64; 3]>, stretchcap_label::Ma
     (model, rest, markers)
 }
 
+/// A session in `tmp` and a spawner on a manual clock at 0, recording its events.
+struct ManualGraph {
+    dir: std::path::PathBuf,
+    session: Arc<Session>,
+    clock: ManualClock,
+    spawner: Spawner,
+}
+
+async fn manual_graph(tmp: &std::path::Path) -> ManualGraph {
+    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
+    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
+    let dir = tmp.join("s");
+    let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 };
+    let session = Session::create(&dir, cfg.to_json(), anchors, stretchcap_actors::flush_policy(cfg.flush)).unwrap();
+    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
+    let spawner = Spawner::new(cfg, clock.shared());
+    spawner.record_events(&session).await;
+    ManualGraph { dir, session, clock, spawner }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_error() {
     let (model, rest, markers) = shifting_model();
 
     let tmp = tempfile::tempdir().unwrap();
-    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
-    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
-    let dir = tmp.path().join("s");
-    let session = Session::create(
-        &dir,
-        cfg.to_json(),
-        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        stretchcap_actors::flush_policy(cfg.flush),
-    )
-    .unwrap();
-    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
-    let spawner = Spawner::new(cfg, clock.shared());
-    spawner.record_events(&session).await;
+    let ManualGraph { dir, session, clock, spawner } = manual_graph(tmp.path()).await;
     let predictions = spawner.recorder::<ModelPrediction>(&session).await;
     let meshes = spawner.recorder::<ReconstructedMesh>(&session).await;
     let latency = spawner.recorder::<ReconstructionLatency>(&session).await;
@@ -166,19 +174,7 @@ async fn rounds_become_meshes_timed_from_arrival_and_a_bad_round_is_a_counted_er
 async fn a_rezero_through_the_handle_takes_the_next_rounds_as_rest_and_is_recorded() {
     let (model, rest, _) = shifting_model();
     let tmp = tempfile::tempdir().unwrap();
-    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
-    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
-    let dir = tmp.path().join("s");
-    let session = Session::create(
-        &dir,
-        cfg.to_json(),
-        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        stretchcap_actors::flush_policy(cfg.flush),
-    )
-    .unwrap();
-    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
-    let spawner = Spawner::new(cfg, clock.shared());
-    spawner.record_events(&session).await;
+    let ManualGraph { dir, session, spawner, .. } = manual_graph(tmp.path()).await;
     let predictions = spawner.recorder::<ModelPrediction>(&session).await;
     let corrections = spawner.recorder::<BaselineCorrection>(&session).await;
     let args = ReconstructorArgs {
@@ -278,14 +274,7 @@ struct RealtimeRun {
 async fn realtime_run(realtime: Option<u8>) -> RealtimeRun {
     let (model, _, _) = shifting_model();
     let tmp = tempfile::tempdir().unwrap();
-    let text = "[session]\nname = \"t\"\noutput_dir = \"out\"\n";
-    let cfg = Arc::new(stretchcap_settings::parse_str(text, std::path::Path::new("t.toml")).unwrap());
-    let dir = tmp.path().join("s");
-    let anchors = Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 };
-    let session = Session::create(&dir, cfg.to_json(), anchors, stretchcap_actors::flush_policy(cfg.flush)).unwrap();
-    let clock = ManualClock::new(HostTimeNs(0), WallTimeNs(0));
-    let spawner = Spawner::new(cfg, clock.shared());
-    spawner.record_events(&session).await;
+    let ManualGraph { dir, session, clock, spawner } = manual_graph(tmp.path()).await;
     let meshes = spawner.recorder::<ReconstructedMesh>(&session).await;
     let args = ReconstructorArgs {
         stage: spawner.stage_context("reconstructor"),
