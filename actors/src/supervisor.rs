@@ -250,13 +250,13 @@ impl Spawner {
         self.drain_order
             .lock()
             .unwrap_or_else(|p| p.into_inner())
-            .push((format!("recorder.{}", R::STREAM), recorder.clone().reply_recipient::<Drain>()));
+            .push((recorder_name::<R>(), recorder.clone().reply_recipient::<Drain>()));
         recorder
     }
 
     /// Spawns the recorder of stream `R` and schedules its stream to be closed at shutdown.
     async fn spawn_recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
-        let name = format!("recorder.{}", R::STREAM);
+        let name = recorder_name::<R>();
         let args = RecorderArgs::<R>::new(session.clone(), self.stage_context(&name));
         let recorder = self.spawn_stage::<Recorder<R>>(&name, args, false).await;
         self.closers
@@ -304,7 +304,7 @@ impl Spawner {
         // replay's close (`docs/benchmarks.md`, acquisition). The events stream closes last,
         // so that what the others report while closing is recorded.
         let closers = std::mem::take(&mut *self.closers.lock().unwrap_or_else(|p| p.into_inner()));
-        let events_stream = format!("recorder.{}", PipelineEvent::STREAM);
+        let events_stream = recorder_name::<PipelineEvent>();
         let (events_closers, closers): (Vec<_>, Vec<_>) =
             closers.into_iter().partition(|(name, _)| *name == events_stream);
         let mut closing = tokio::task::JoinSet::new();
@@ -319,6 +319,11 @@ impl Spawner {
         self.supervisor.wait_for_shutdown().await;
         status
     }
+}
+
+/// The stage name of stream `R`'s recorder, `recorder.STREAM`.
+fn recorder_name<R: StreamRecord>() -> String {
+    format!("recorder.{}", R::STREAM)
 }
 
 /// Asks recorder `name` to close its stream, and says so if it could not.

@@ -74,13 +74,21 @@ pub fn run(scenario: &str, seconds: f64, repeats: usize) -> stretchcap_workflows
     let sensor = &l.spec.sensor;
     let params = WorldParams::default();
     let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
-    let mut runs = Vec::new();
-    for i in 0..repeats.max(1) {
+    let replay = |i: usize, serial, datagrams| -> stretchcap_workflows::Result<Run> {
         let out = dir.path().join(format!("out-{i}"));
-        runs.push(replay_once(serial.clone(), datagrams.clone(), spec.clone(), &out)?);
+        let run = replay_once(serial, datagrams, spec.clone(), &out)?;
         // A repeat's session is not needed once counted; the next should not find a full page cache.
         std::fs::remove_dir_all(&out)?;
+        Ok(run)
+    };
+    // Every repeat but the last replays a copy; the last takes the rows themselves, so one
+    // replay holds the take in memory once (the peak resident memory beside the figures).
+    let last = repeats.max(1) - 1;
+    let mut runs = Vec::new();
+    for i in 0..last {
+        runs.push(replay(i, serial.clone(), datagrams.clone())?);
     }
+    runs.push(replay(last, serial, datagrams)?);
     let lost = runs.iter().map(|r| r.lost).max().unwrap_or(0);
     let wall_s_runs: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
     runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
