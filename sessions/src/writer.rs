@@ -9,7 +9,7 @@ use crate::error::SessionError;
 use crate::flush::FlushPolicy;
 use crate::lease::WriterLease;
 use crate::paths::{FileKind, list_stream_files, wal_path};
-use crate::recovery::compact_wal;
+use crate::recovery::{RecoveredWal, compact_wal};
 use crate::wal::WalWriter;
 
 /// What a flush made durable.
@@ -63,6 +63,18 @@ pub struct StreamWriter<R: StreamRecord> {
     next_seq: u64,
     stats: StreamStats,
     retry: Option<Retry>,
+    /// The last full WAL's compaction into a segment, running on a thread of its own.
+    compacting: Option<Compaction>,
+}
+
+/// A full WAL being compacted in the background: the writer goes on into a new WAL
+/// instead of stalling its stream (and, through its mailbox, the stages upstream) while the
+/// segment is encoded and fsynced. At most one runs per stream; the next rotation, the
+/// close and a drop wait for it. Should the process die first, the WAL is still there and
+/// the next open compacts it, as after any crash.
+struct Compaction {
+    wal: PathBuf,
+    thread: std::thread::JoinHandle<Result<RecoveredWal, SessionError>>,
 }
 
 /// When a failing flush is tried again: after the flush interval, doubling up to 5 s.
@@ -101,6 +113,7 @@ impl<R: StreamRecord> StreamWriter<R> {
             next_seq,
             stats: StreamStats::default(),
             retry: None,
+            compacting: None,
         })
     }
 
@@ -190,23 +203,44 @@ impl<R: StreamRecord> StreamWriter<R> {
         Ok(Some(FlushReport { rows, durable_rows: self.stats.durable_rows }))
     }
 
-    /// Closes the current WAL and compacts it into a Parquet segment.
+    /// Closes the current WAL and compacts it into a Parquet segment in the background,
+    /// once the previous compaction is done. A failed compaction is reported here, after
+    /// the next has started: its WAL stays on disk, and the next open of the stream
+    /// compacts it, so no row is lost.
     fn rotate(&mut self) -> Result<(), SessionError> {
+        let previous = self.join_compaction();
         if let Some(wal) = self.wal.take() {
             let path = wal.finish()?;
-            let recovered = compact_wal(R::STREAM, &self.dir, &path, self.wal_seq)?;
-            if recovered.discarded_bytes > 0 {
-                tracing::warn!(stream = R::STREAM, file = %recovered.file, "WAL had an unreadable tail at compaction");
-            }
-            self.stats.segments += 1;
+            let (dir, seq, file) = (self.dir.clone(), self.wal_seq, path.clone());
+            let thread = std::thread::Builder::new()
+                .name(format!("compact-{}", R::STREAM))
+                .spawn(move || compact_wal(R::STREAM, &dir, &file, seq))
+                .map_err(SessionError::io(&path, "starting the WAL's compaction"))?;
+            self.compacting = Some(Compaction { wal: path, thread });
         }
+        previous
+    }
+
+    /// Waits for the compaction in progress, if any.
+    fn join_compaction(&mut self) -> Result<(), SessionError> {
+        let Some(c) = self.compacting.take() else { return Ok(()) };
+        let recovered = c.thread.join().map_err(|_| SessionError::Io {
+            path: c.wal.clone(),
+            op: "compacting the WAL",
+            source: std::io::Error::other("the compaction thread panicked"),
+        })??;
+        if recovered.discarded_bytes > 0 {
+            tracing::warn!(stream = R::STREAM, file = %recovered.file, "WAL had an unreadable tail at compaction");
+        }
+        self.stats.segments += 1;
         Ok(())
     }
 
-    /// Flushes, compacts and closes the stream.
+    /// Flushes, compacts and closes the stream; returns once every segment is written.
     pub fn close(mut self) -> Result<StreamStats, SessionError> {
         self.flush()?;
         self.rotate()?;
+        self.join_compaction()?;
         Ok(self.stats)
     }
 
@@ -232,6 +266,10 @@ impl<R: StreamRecord> Drop for StreamWriter<R> {
             && let Err(e) = wal.finish()
         {
             tracing::error!(stream = R::STREAM, error = %e, "could not close the WAL on drop");
+        }
+        // The lease is released after this: no compaction may still be writing the stream.
+        if let Err(e) = self.join_compaction() {
+            tracing::error!(stream = R::STREAM, error = %e, "compaction failed; the next open compacts the WAL");
         }
     }
 }

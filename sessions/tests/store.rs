@@ -377,6 +377,35 @@ fn dropping_a_writer_makes_buffered_rows_durable() {
     assert_eq!(summary.streams[0].rows, 7);
 }
 
+/// A full WAL compacts on a thread of its own while the writer goes on into the next; a
+/// writer dropped (not closed) right after a rotation waits for it, so the segment is whole
+/// when the stream's lease is released, and the rows after it are in the next WAL.
+#[test]
+fn a_writer_dropped_during_a_compaction_leaves_the_segment_whole_and_the_rest_in_its_log() {
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    {
+        let session = new_session(
+            &dir,
+            FlushPolicy { rows: 10, interval_ms: 100_000, segment_rows: 20, ..FlushPolicy::default() },
+        );
+        let mut w = ok(session.writer::<MocapFrame>());
+        for i in 0..25 {
+            ok(w.append(frame(i), HostTimeNs(i)));
+        }
+        assert_eq!(w.pending_rows(), 5);
+    }
+    let segments = ok(list_segments(&dir, MocapFrame::STREAM));
+    assert_eq!(segments.len(), 1, "{segments:?}");
+    let first = ok(ok(StreamReader::<MocapFrame>::open(&dir)).read_all());
+    assert_eq!(first, (0..20).map(frame).collect::<Vec<_>>());
+    let summary = ok(inspect(&dir));
+    assert_eq!(summary.recovered_rows, 5);
+    assert_eq!(summary.streams[0].rows, 25);
+    let all = ok(ok(StreamReader::<MocapFrame>::open(&dir)).read_all());
+    assert_eq!(all, (0..25).map(frame).collect::<Vec<_>>());
+}
+
 #[test]
 fn newer_manifest_format_is_refused() {
     let tmp = ok(tempfile::tempdir());
