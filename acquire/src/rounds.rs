@@ -114,9 +114,27 @@ impl RoundAssembler {
 
     /// Takes one decoded frame that arrived at host time `host_ns`.
     pub fn push(&mut self, frame: &BoardFrame, host_ns: u64) -> Vec<RoundOutput> {
-        let mut out = Vec::new();
+        let (mut readings, mut out) = (Vec::new(), Vec::new());
+        self.push_into(frame, host_ns, &mut readings, &mut out);
+        if !readings.is_empty() {
+            // A reading frame's rows come after what its arrival finished.
+            out.push(RoundOutput::Readings(readings));
+        }
+        out
+    }
+
+    /// [`RoundAssembler::push`] appending to the caller's lists: a reading frame's rows to
+    /// `readings` (never as [`RoundOutput::Readings`]), everything else to `out`. The board
+    /// stage's path, which batches both over many frames without a list per frame.
+    pub fn push_into(
+        &mut self,
+        frame: &BoardFrame,
+        host_ns: u64,
+        readings: &mut Vec<BoardReading>,
+        out: &mut Vec<RoundOutput>,
+    ) {
         if frame.kind == FrameKind::Boot {
-            self.finish(&mut out);
+            self.finish(out);
             let epoch = self.epoch.map_or(0, |e| e + 1);
             self.epoch = Some(epoch);
             self.last_round = None;
@@ -124,13 +142,13 @@ impl RoundAssembler {
             self.clock.reset();
             self.stats.boots += 1;
             out.push(RoundOutput::Boot { epoch });
-            return out;
+            return;
         }
         // Data without a boot frame first (the host connected mid-stream): epoch 0.
         let epoch = *self.epoch.get_or_insert(0);
         let device_us = self.clock.unwrap(frame.device_time_us);
         if self.partial.as_ref().is_some_and(|p| p.round != frame.round) {
-            self.finish(&mut out);
+            self.finish(out);
         }
         if self.partial.is_none() {
             if let Some(last) = self.last_round {
@@ -150,20 +168,20 @@ impl RoundAssembler {
             });
         }
         let (ne555, steps) = (self.ne555, &self.steps);
-        let Some(p) = self.partial.as_mut() else { return out };
+        let Some(p) = self.partial.as_mut() else { return };
         match frame.kind {
             FrameKind::Parasitic => {
                 let c = frame.frequency_hz(0).map(|f| ne555.capacitance_pf(f));
                 p.parasitic = c;
                 p.last_host_ns = host_ns;
                 self.parasitic = c.or(self.parasitic);
-                self.finish(&mut out);
+                self.finish(out);
             }
             FrameKind::Reading => {
                 let Some(rows) = steps.get(frame.step as usize) else {
                     self.stats.mismatched += 1;
                     out.push(RoundOutput::Mismatch(format!("step {} of a {}-step schedule", frame.step, steps.len())));
-                    return out;
+                    return;
                 };
                 if frame.counts.len() != rows.len() {
                     self.stats.mismatched += 1;
@@ -173,10 +191,10 @@ impl RoundAssembler {
                         frame.counts.len(),
                         rows.len()
                     )));
-                    return out;
+                    return;
                 }
                 let parasitic = self.parasitic.unwrap_or(0.0);
-                let mut readings = Vec::with_capacity(rows.len());
+                readings.reserve(rows.len());
                 for (ch, &row) in rows.iter().enumerate() {
                     let f = frame.frequency_hz(ch).unwrap_or(0.0);
                     let c = if f > 0.0 { ne555.capacitance_pf(f) } else { f64::NAN };
@@ -196,11 +214,9 @@ impl RoundAssembler {
                 p.last_us = device_us;
                 p.last_host_ns = host_ns;
                 self.stats.readings += 1;
-                out.push(RoundOutput::Readings(readings));
             }
             FrameKind::Boot => {}
         }
-        out
     }
 
     /// Finishes the round in progress, if any.

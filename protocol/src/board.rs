@@ -213,6 +213,8 @@ pub struct DecoderStats {
 #[derive(Clone, Debug, Default)]
 pub struct BoardDecoder {
     buf: Vec<u8>,
+    /// The last chunk's payload, COBS-decoded.
+    payload: Vec<u8>,
     /// Bytes of an over-long chunk already discarded while waiting for its delimiter.
     overflow: usize,
     stats: DecoderStats,
@@ -237,38 +239,60 @@ impl BoardDecoder {
     /// Feeds `bytes`; returns what every completed chunk decoded to, in order.
     pub fn push(&mut self, bytes: &[u8]) -> Vec<Decoded> {
         let mut out = Vec::new();
-        for &b in bytes {
-            if b != DELIMITER {
-                if self.buf.len() < MAX_ENCODED_LEN {
-                    self.buf.push(b);
-                } else {
-                    self.overflow += 1;
-                }
-                continue;
+        self.push_each(bytes, |d| out.push(d));
+        out
+    }
+
+    /// Feeds `bytes`, handing what every completed chunk decoded to to `each`, in order:
+    /// [`BoardDecoder::push`] without collecting them (the board stage's path, which would
+    /// otherwise allocate a list per read).
+    pub fn push_each(&mut self, mut bytes: &[u8], mut each: impl FnMut(Decoded)) {
+        while let Some(end) = bytes.iter().position(|&b| b == DELIMITER) {
+            self.hold(&bytes[..end]);
+            bytes = &bytes[end + 1..];
+            if let Some(d) = self.end_chunk() {
+                each(d);
             }
-            if self.overflow > 0 {
-                let bytes = self.buf.len() + self.overflow + 1;
-                out.push(self.reject(bytes, FrameError::TooLong(MAX_ENCODED_LEN)));
-            } else if self.buf.is_empty() {
-                // Back-to-back delimiters (e.g. a sender flushing a resync zero): not a frame,
-                // but not garbage either.
-            } else {
-                let decoded = match cobs::decode_vec(&self.buf) {
-                    Ok(payload) => decode_payload(&payload),
-                    Err(_) => Err(FrameError::Cobs),
-                };
-                let n = self.buf.len() + 1;
-                out.push(match decoded {
-                    Ok(frame) => {
-                        self.stats.frames += 1;
-                        Decoded::Frame(frame)
-                    }
-                    Err(error) => self.reject(n, error),
-                });
-            }
-            self.buf.clear();
-            self.overflow = 0;
         }
+        self.hold(bytes);
+    }
+
+    /// Keeps a run of non-delimiter bytes, up to the longest frame; the rest is counted.
+    fn hold(&mut self, run: &[u8]) {
+        let kept = run.len().min(MAX_ENCODED_LEN.saturating_sub(self.buf.len()));
+        self.buf.extend_from_slice(&run[..kept]);
+        self.overflow += run.len() - kept;
+    }
+
+    /// A delimiter arrived: what the chunk held, if it was one.
+    fn end_chunk(&mut self) -> Option<Decoded> {
+        let out = if self.overflow > 0 {
+            let bytes = self.buf.len() + self.overflow + 1;
+            Some(self.reject(bytes, FrameError::TooLong(MAX_ENCODED_LEN)))
+        } else if self.buf.is_empty() {
+            // Back-to-back delimiters (e.g. a sender flushing a resync zero): not a frame,
+            // but not garbage either.
+            None
+        } else {
+            let n = self.buf.len() + 1;
+            // Into a buffer kept between frames (what `cobs::decode_vec` does, without its
+            // allocation per frame).
+            self.payload.clear();
+            self.payload.resize(self.buf.len(), 0);
+            let decoded = match cobs::decode(&self.buf, &mut self.payload) {
+                Ok(report) => decode_payload(&self.payload[..report.frame_size()]),
+                Err(_) => Err(FrameError::Cobs),
+            };
+            Some(match decoded {
+                Ok(frame) => {
+                    self.stats.frames += 1;
+                    Decoded::Frame(frame)
+                }
+                Err(error) => self.reject(n, error),
+            })
+        };
+        self.buf.clear();
+        self.overflow = 0;
         out
     }
 

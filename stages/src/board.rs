@@ -110,8 +110,8 @@ impl BoardStage {
         fan_out(&self.args.out.cells, frames).await;
     }
 
-    async fn handle_outputs(&mut self, outputs: Vec<RoundOutput>) {
-        let mut readings = Vec::new();
+    /// Sends `readings` and the rounds among `outputs`, and records the rest as events.
+    async fn handle_outputs(&mut self, mut readings: Vec<BoardReading>, outputs: Vec<RoundOutput>) {
         let mut cells = Vec::new();
         for o in outputs {
             match o {
@@ -164,13 +164,14 @@ impl BoardStage {
     /// Decodes `reads` in order and sends what they make, one batch per output.
     async fn ingest(&mut self, reads: Vec<SerialBytes>) {
         let mut raw = Vec::with_capacity(reads.len());
-        let mut outputs = Vec::new();
+        let (mut readings, mut outputs) = (Vec::new(), Vec::new());
         for read in reads {
-            for d in self.decoder.push(&read.bytes) {
+            let (rounds, host_ns) = (&mut self.rounds, read.host_time_ns.0);
+            self.decoder.push_each(&read.bytes, |d| {
                 if let Decoded::Frame(f) = d {
-                    outputs.extend(self.rounds.push(&f, read.host_time_ns.0));
+                    rounds.push_into(&f, host_ns, &mut readings, &mut outputs);
                 }
-            }
+            });
             raw.push(RawSerialChunk { host_time_ns: read.host_time_ns, seq: self.seq, bytes: read.bytes });
             self.seq += 1;
         }
@@ -187,7 +188,7 @@ impl BoardStage {
             );
             self.rejected_reported = rejected;
         }
-        self.handle_outputs(outputs).await;
+        self.handle_outputs(readings, outputs).await;
     }
 }
 
@@ -217,7 +218,7 @@ impl Message<PortEvent> for BoardStage {
             PortEvent::Lost { reason, .. } => {
                 // The partial round can no longer complete: emit what it has.
                 let out = self.rounds.flush();
-                self.handle_outputs(out).await;
+                self.handle_outputs(Vec::new(), out).await;
                 self.args.stage.emit(EventKind::Gap, 1, format!("serial port lost: {reason}"));
             }
         }
@@ -229,6 +230,6 @@ impl Message<Drain> for BoardStage {
 
     async fn handle(&mut self, _: Drain, _: &mut Context<Self, ()>) {
         let out = self.rounds.flush();
-        self.handle_outputs(out).await;
+        self.handle_outputs(Vec::new(), out).await;
     }
 }
