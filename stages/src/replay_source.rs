@@ -32,8 +32,10 @@ pub fn read_raw(session: &Path) -> Result<(Vec<RawSerialChunk>, Vec<RawDatagram>
 /// At most this many reads or datagrams in one message. A replay at full speed sends every
 /// row that is due in batches (per-message costs were most of the graph's time: waking
 /// actors, queues, allocations); a paced replay sends what is due, mostly one at a time.
-/// Small enough that the synchronizer's queues stay short.
-pub const REPLAY_BATCH: usize = 256;
+/// 1024 is about 0.7 s of the prototype's take; from 256 it took the 600 s replay's wall
+/// time from 1.20-1.26 s to 0.96-1.11 s (`docs/benchmarks.md`, acquisition), and it is
+/// small enough that the synchronizer's queues stay short.
+pub const REPLAY_BATCH: usize = 1024;
 
 /// Sends the raw rows into the graph, merged by host time (serial first at a tie): each
 /// turn, the next row once it is due and every row after it already due (at most
