@@ -10,7 +10,7 @@ Python package (`python/`), so the predictions are the model's own (f32).
     python3 scripts/spike_rounds.py MODEL SESSION... [--limit 8]
 
 `docs/learning.md` (Results, in- against out-of-session) cites it for the new donnings'
-229-243 mm worst markers, run as
+222-261 mm worst markers, run as
 `python3 scripts/spike_rounds.py out/sessions/wrist-d1-train/models/mlp out/sessions/wrist-d1-test out/sessions/wrist-d2-new out/sessions/wrist-d3-new out/sessions/wrist-d4-new`.
 """
 

@@ -112,6 +112,14 @@ pub fn refit_output_layer(m: &TrainedMlp, fit: &Dataset, held_out: &Dataset) -> 
     Ok(WeightRefit { model, held_out_rms_mm: [before, err], ridge, steps: 0 })
 }
 
+/// The output layer of `m` refitted on all of `set` at a given `ridge` (relative to the
+/// normal equations' mean diagonal), with nothing held out: what [`refit_output_layer`]
+/// does once it has chosen the ridge. `None` if the solve is not finite.
+pub fn output_layer_at(m: &TrainedMlp, set: &Dataset, ridge: f64) -> Result<Option<TrainedMlp>> {
+    let (gram, rhs) = output_normal_equations(m, set)?;
+    corrected_output(m, &gram, &rhs, ridge)
+}
+
 /// Fine-tuning's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FineTune {

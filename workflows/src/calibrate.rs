@@ -148,6 +148,14 @@ fn set_scaling(model: &mut stretchcap_models::LoadedModel, scaling: Standardizer
 
 type Correction = (CalibrationRecord, Standardizer);
 
+/// The rows (indices into `host_time_ns`, each a row's host time) of a take's first
+/// `seconds`, counted from its first row: what a calibration from mocap reads.
+pub fn rows_in_first_seconds(host_time_ns: &[u64], seconds: f64) -> Vec<usize> {
+    let first = host_time_ns.first().copied().unwrap_or(0);
+    let limit = first.saturating_add((seconds.max(0.0) * 1e9) as u64);
+    (0..host_time_ns.len()).filter(|&i| host_time_ns[i] <= limit).collect()
+}
+
 /// The labeled rows of the first `seconds` of `take`, split into fitted and held-out
 /// (the last quarter), with the take's id and the span used.
 fn mocap_rows(
@@ -159,8 +167,7 @@ fn mocap_rows(
     let set = load_training_set(&[take.to_path_buf()]).with_context(|| format!("reading the calibration take {t}"))?;
     model.card.check_sensor(&set.sensor).with_context(|| format!("calibrating from {t}"))?;
     let first = set.host_time_ns.first().copied().unwrap_or(0);
-    let limit = first.saturating_add((seconds.max(0.0) * 1e9) as u64);
-    let rows: Vec<usize> = (0..set.rows.len()).filter(|&i| set.host_time_ns[i] <= limit).collect();
+    let rows = rows_in_first_seconds(&set.host_time_ns, seconds);
     if rows.len() < MIN_MOCAP_ROWS {
         bail!(
             "the calibration take {t} has {} labeled rounds in its first {seconds} s; a calibration from mocap needs at least {MIN_MOCAP_ROWS}",

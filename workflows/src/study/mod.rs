@@ -16,7 +16,7 @@ pub use calibration::{CalibrationArgs, calibration_study};
 pub use drift::{DriftArgs, drift_study};
 pub use interpolation::{InterpolationArgs, interpolation};
 pub use predictors::{PredictorArgs, predictors};
-pub use sessions::{SessionsArgs, sessions_study};
+pub use sessions::{SessionsArgs, pooled, sessions_study};
 
 use std::path::{Path, PathBuf};
 

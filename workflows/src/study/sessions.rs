@@ -32,7 +32,7 @@ pub struct SessionsArgs {
 }
 
 /// Frame-weighted pooling of several test sessions' statistics: mean, std and max.
-pub(super) fn pooled(stats: &[ErrorStats]) -> (f64, f64, f64, usize) {
+pub fn pooled(stats: &[ErrorStats]) -> (f64, f64, f64, usize) {
     let n: usize = stats.iter().map(|s| s.frames).sum();
     let w = |s: &ErrorStats| s.frames as f64 / n.max(1) as f64;
     let mean: f64 = stats.iter().map(|s| w(s) * s.mean_mm).sum();
