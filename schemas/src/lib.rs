@@ -13,12 +13,14 @@
 mod clock;
 mod columns;
 mod fields;
+mod instances;
 mod record;
 pub mod streams;
 mod time;
 
 pub use clock::{Clock, ManualClock, SharedClock, SystemClock};
 pub use fields::{UNIT_KEY, field, list_of, struct_of, vec3_field};
+pub use instances::{board_of, board_stream, is_stream_of};
 /// serde_arrow's columns, the known answer for the streams that build their own (tests).
 #[cfg(test)]
 pub(crate) use record::serde_columns;

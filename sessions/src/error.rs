@@ -53,6 +53,14 @@ pub enum SessionError {
         /// What is wrong.
         detail: String,
     },
+    /// A stream name that is not of the record kind asked for.
+    #[error("{path}: {detail}")]
+    StreamName {
+        /// The stream directory the name would be.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+    },
     /// Another writer holds the session or the stream.
     #[error("{path}: {detail}")]
     Busy {

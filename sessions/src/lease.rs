@@ -8,10 +8,10 @@ use crate::lock::SessionLock;
 
 /// The streams of one open session that have a writer.
 #[derive(Debug, Default, Clone)]
-pub(crate) struct ActiveStreams(Arc<Mutex<HashSet<&'static str>>>);
+pub(crate) struct ActiveStreams(Arc<Mutex<HashSet<String>>>);
 
 impl ActiveStreams {
-    fn names(&self) -> MutexGuard<'_, HashSet<&'static str>> {
+    fn names(&self) -> MutexGuard<'_, HashSet<String>> {
         self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
@@ -21,8 +21,12 @@ impl ActiveStreams {
     }
 
     /// Leases `name` to a new writer, unless it has one; the lease keeps `lock` held.
-    pub(crate) fn lease(&self, name: &'static str, lock: &Arc<SessionLock>) -> Option<WriterLease> {
-        self.names().insert(name).then(|| WriterLease { streams: self.clone(), name, _lock: lock.clone() })
+    pub(crate) fn lease(&self, name: &str, lock: &Arc<SessionLock>) -> Option<WriterLease> {
+        self.names().insert(name.to_string()).then(|| WriterLease {
+            streams: self.clone(),
+            name: name.to_string(),
+            _lock: lock.clone(),
+        })
     }
 }
 
@@ -30,12 +34,12 @@ impl ActiveStreams {
 #[derive(Debug)]
 pub(crate) struct WriterLease {
     streams: ActiveStreams,
-    name: &'static str,
+    name: String,
     _lock: Arc<SessionLock>,
 }
 
 impl Drop for WriterLease {
     fn drop(&mut self) {
-        self.streams.names().remove(self.name);
+        self.streams.names().remove(&self.name);
     }
 }

@@ -45,8 +45,14 @@ pub struct StreamReader<R: StreamRecord> {
 impl<R: StreamRecord> StreamReader<R> {
     /// A reader over stream `R` of the session at `session`.
     pub fn open(session: &Path) -> Result<Self, SessionError> {
+        Self::open_named(session, R::STREAM)
+    }
+
+    /// A reader over the stream `name` of kind `R` (see [`crate::Session::named_writer`]).
+    pub fn open_named(session: &Path, name: &str) -> Result<Self, SessionError> {
+        crate::session::check_stream_name::<R>(name, &stream_dir(session, name))?;
         Ok(StreamReader {
-            segments: list_segments(session, R::STREAM)?.into_iter(),
+            segments: list_segments(session, name)?.into_iter(),
             current: None,
             _rows: std::marker::PhantomData,
         })

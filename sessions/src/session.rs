@@ -144,24 +144,38 @@ impl Session {
         self: &Arc<Self>,
         policy: FlushPolicy,
     ) -> Result<StreamWriter<R>, SessionError> {
-        let dir = stream_dir(&self.dir, R::STREAM);
-        let Some(lease) = self.active.lease(R::STREAM, &self.lock) else {
-            return Err(SessionError::Busy {
-                path: dir,
-                detail: format!("stream `{}` already has a writer", R::STREAM),
-            });
-        };
-        self.prepare_stream::<R>(&dir)?;
-        StreamWriter::new(lease, dir, policy)
+        self.named_writer_with_policy(R::STREAM, policy)
     }
 
-    fn prepare_stream<R: StreamRecord>(&self, dir: &Path) -> Result<(), SessionError> {
+    /// Opens the single writer of the stream `name` of kind `R`: `R`'s own name, or another
+    /// stream of its kind (`KIND.SUFFIX`, e.g. a further board's, see
+    /// [`stretchcap_schemas::board_stream`]).
+    pub fn named_writer<R: StreamRecord>(self: &Arc<Self>, name: &str) -> Result<StreamWriter<R>, SessionError> {
+        self.named_writer_with_policy(name, self.policy)
+    }
+
+    /// Like [`Session::named_writer`], with a stream-specific flush policy.
+    pub fn named_writer_with_policy<R: StreamRecord>(
+        self: &Arc<Self>,
+        name: &str,
+        policy: FlushPolicy,
+    ) -> Result<StreamWriter<R>, SessionError> {
+        let dir = stream_dir(&self.dir, name);
+        check_stream_name::<R>(name, &dir)?;
+        let Some(lease) = self.active.lease(name, &self.lock) else {
+            return Err(SessionError::Busy { path: dir, detail: format!("stream `{name}` already has a writer") });
+        };
+        self.prepare_stream::<R>(name, &dir)?;
+        StreamWriter::new(lease, dir, policy, name)
+    }
+
+    fn prepare_stream<R: StreamRecord>(&self, name: &str, dir: &Path) -> Result<(), SessionError> {
         std::fs::create_dir_all(dir).map_err(SessionError::io(dir, "creating the stream folder"))?;
-        let report = recover_stream(R::STREAM, dir)?;
+        let report = recover_stream(name, dir)?;
         let mut manifest = lock(&self.manifest);
-        let known = manifest.streams.get(R::STREAM).map(|s| s.schema_version);
+        let known = manifest.streams.get(name).map(|s| s.schema_version);
         if known != Some(R::VERSION) || !report.is_empty() {
-            manifest.streams.insert(R::STREAM.to_string(), StreamInfo { schema_version: R::VERSION });
+            manifest.streams.insert(name.to_string(), StreamInfo { schema_version: R::VERSION });
             if !report.is_empty() {
                 manifest.recoveries.push(report);
             }
@@ -278,4 +292,18 @@ pub fn stream_names(dir: &Path) -> Result<BTreeSet<String>, SessionError> {
         }
     }
     Ok(names)
+}
+
+/// Refuses a stream name that is not of kind `R` ([`stretchcap_schemas::is_stream_of`]).
+pub(crate) fn check_stream_name<R: StreamRecord>(name: &str, dir: &Path) -> Result<(), SessionError> {
+    if stretchcap_schemas::is_stream_of(name, R::STREAM) {
+        return Ok(());
+    }
+    Err(SessionError::StreamName {
+        path: dir.to_path_buf(),
+        detail: format!(
+            "`{name}` is not a stream of kind `{kind}`: expected `{kind}` or `{kind}.SUFFIX` (lowercase letters, digits, `_`)",
+            kind = R::STREAM
+        ),
+    })
 }

@@ -53,6 +53,8 @@ const RETRY_MAX_NS: u64 = 5_000_000_000;
 /// The single writer of one stream of a session.
 pub struct StreamWriter<R: StreamRecord> {
     _lease: WriterLease,
+    /// The stream's name (`R::STREAM`, or another stream of its kind).
+    stream: String,
     dir: PathBuf,
     schema: SchemaRef,
     policy: FlushPolicy,
@@ -86,13 +88,18 @@ struct Retry {
 
 impl<R: StreamRecord> std::fmt::Debug for StreamWriter<R> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("StreamWriter").field("stream", &R::STREAM).field("stats", &self.stats).finish()
+        f.debug_struct("StreamWriter").field("stream", &self.stream).field("stats", &self.stats).finish()
     }
 }
 
 impl<R: StreamRecord> StreamWriter<R> {
     /// Opens the writer; called by `Session::writer` after recovering the stream.
-    pub(crate) fn new(lease: WriterLease, dir: PathBuf, policy: FlushPolicy) -> Result<Self, SessionError> {
+    pub(crate) fn new(
+        lease: WriterLease,
+        dir: PathBuf,
+        policy: FlushPolicy,
+        stream: &str,
+    ) -> Result<Self, SessionError> {
         let files = list_stream_files(&dir).map_err(SessionError::io(&dir, "listing the stream"))?;
         let next_seq = files
             .iter()
@@ -103,6 +110,7 @@ impl<R: StreamRecord> StreamWriter<R> {
             .map_or(1, |s| s + 1);
         Ok(StreamWriter {
             _lease: lease,
+            stream: stream.to_string(),
             dir,
             schema: schema_of::<R>(),
             policy,
@@ -211,10 +219,10 @@ impl<R: StreamRecord> StreamWriter<R> {
         let previous = self.join_compaction();
         if let Some(wal) = self.wal.take() {
             let path = wal.finish()?;
-            let (dir, seq, file) = (self.dir.clone(), self.wal_seq, path.clone());
+            let (dir, seq, file, stream) = (self.dir.clone(), self.wal_seq, path.clone(), self.stream.clone());
             let thread = std::thread::Builder::new()
-                .name(format!("compact-{}", R::STREAM))
-                .spawn(move || compact_wal(R::STREAM, &dir, &file, seq))
+                .name(format!("compact-{stream}"))
+                .spawn(move || compact_wal(&stream, &dir, &file, seq))
                 .map_err(SessionError::io(&path, "starting the WAL's compaction"))?;
             self.compacting = Some(Compaction { wal: path, thread });
         }
@@ -230,7 +238,7 @@ impl<R: StreamRecord> StreamWriter<R> {
             source: std::io::Error::other("the compaction thread panicked"),
         })??;
         if recovered.discarded_bytes > 0 {
-            tracing::warn!(stream = R::STREAM, file = %recovered.file, "WAL had an unreadable tail at compaction");
+            tracing::warn!(stream = %self.stream, file = %recovered.file, "WAL had an unreadable tail at compaction");
         }
         self.stats.segments += 1;
         Ok(())
@@ -260,16 +268,16 @@ impl<R: StreamRecord> Drop for StreamWriter<R> {
     /// closes the WAL; the next open of the stream compacts it.
     fn drop(&mut self) {
         if let Err(e) = self.flush() {
-            tracing::error!(stream = R::STREAM, error = %e, "could not flush on drop");
+            tracing::error!(stream = %self.stream, error = %e, "could not flush on drop");
         }
         if let Some(wal) = self.wal.take()
             && let Err(e) = wal.finish()
         {
-            tracing::error!(stream = R::STREAM, error = %e, "could not close the WAL on drop");
+            tracing::error!(stream = %self.stream, error = %e, "could not close the WAL on drop");
         }
         // The lease is released after this: no compaction may still be writing the stream.
         if let Err(e) = self.join_compaction() {
-            tracing::error!(stream = R::STREAM, error = %e, "compaction failed; the next open compacts the WAL");
+            tracing::error!(stream = %self.stream, error = %e, "compaction failed; the next open compacts the WAL");
         }
     }
 }

@@ -215,6 +215,45 @@ fn a_second_writer_of_a_stream_is_refused() {
     assert!(session.writer::<PipelineEvent>().is_ok());
 }
 
+/// A rig's further board records its streams beside the first board's, under the kind's
+/// schema: each reads back its own rows, each has its own single writer, `inspect` lists
+/// both, and a name of another kind or an unsafe one is refused before anything is made.
+#[test]
+fn streams_of_one_kind_under_two_names_are_written_and_read_apart() {
+    let tmp = ok(tempfile::tempdir());
+    let dir = tmp.path().join("s");
+    let second = stretchcap_schemas::board_stream(MocapFrame::STREAM, 1);
+    {
+        let session = new_session(&dir, FlushPolicy::default());
+        let mut first = ok(session.writer::<MocapFrame>());
+        let mut other = ok(session.named_writer::<MocapFrame>(&second));
+        assert!(matches!(session.named_writer::<MocapFrame>(&second), Err(SessionError::Busy { .. })));
+        for i in 0..5 {
+            ok(first.append(frame(i), HostTimeNs(i)));
+            ok(other.append(frame(100 + i), HostTimeNs(i)));
+        }
+        ok(first.close());
+        ok(other.close());
+        for bad in ["pipeline_events.board1", "mocap_frames./x", "mocap_frames.B1", "mocap_framesx"] {
+            match session.named_writer::<MocapFrame>(bad) {
+                Err(SessionError::StreamName { detail, .. }) => assert!(detail.contains(bad), "{detail}"),
+                other => panic!("{bad}: {other:?}"),
+            }
+            assert!(!dir.join("streams").join(bad).exists(), "{bad}");
+        }
+        ok(session.close(serde_json::json!({})));
+    }
+    let first = ok(ok(StreamReader::<MocapFrame>::open(&dir)).read_all());
+    let other = ok(ok(StreamReader::<MocapFrame>::open_named(&dir, &second)).read_all());
+    assert_eq!(first, (0..5).map(frame).collect::<Vec<_>>());
+    assert_eq!(other, (100..105).map(frame).collect::<Vec<_>>());
+    assert!(StreamReader::<PipelineEvent>::open_named(&dir, &second).is_err());
+    let summary = ok(inspect(&dir));
+    let names: Vec<&str> = summary.streams.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["mocap_frames", "mocap_frames.board1"]);
+    assert!(summary.streams.iter().all(|s| s.rows == 5 && s.schema_version == Some(MocapFrame::VERSION)));
+}
+
 #[test]
 fn another_process_cannot_open_a_session_being_written() {
     let tmp = ok(tempfile::tempdir());
