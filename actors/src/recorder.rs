@@ -27,19 +27,26 @@ pub struct RecorderArgs<R: StreamRecord> {
     pub session: Arc<Session>,
     /// The stage's context.
     pub stage: StageContext,
+    /// The stream: `R::STREAM`, or another of its kind (a further board's).
+    pub stream: String,
     _rows: std::marker::PhantomData<fn() -> R>,
 }
 
 impl<R: StreamRecord> RecorderArgs<R> {
     /// Arguments for recording stream `R` into `session`.
     pub fn new(session: Arc<Session>, stage: StageContext) -> Self {
-        RecorderArgs { session, stage, _rows: std::marker::PhantomData }
+        Self::named(session, stage, R::STREAM)
+    }
+
+    /// Arguments for recording the stream `stream` of kind `R` into `session`.
+    pub fn named(session: Arc<Session>, stage: StageContext, stream: &str) -> Self {
+        RecorderArgs { session, stage, stream: stream.to_string(), _rows: std::marker::PhantomData }
     }
 }
 
 impl<R: StreamRecord> Clone for RecorderArgs<R> {
     fn clone(&self) -> Self {
-        RecorderArgs::new(self.session.clone(), self.stage.clone())
+        RecorderArgs::named(self.session.clone(), self.stage.clone(), &self.stream)
     }
 }
 
@@ -134,7 +141,7 @@ impl<R: StreamRecord> Recorder<R> {
 async fn open_writer<R: StreamRecord>(args: &RecorderArgs<R>) -> Result<StreamWriter<R>, SpineError> {
     let mut attempts = 0;
     loop {
-        match args.session.writer::<R>() {
+        match args.session.named_writer::<R>(&args.stream) {
             Ok(w) => return Ok(w),
             // The previous incarnation may still be shutting down.
             Err(SessionError::Busy { .. }) if attempts < REOPEN_ATTEMPTS => {

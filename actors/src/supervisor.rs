@@ -246,18 +246,24 @@ impl Spawner {
 
     /// Spawns the recorder of stream `R` into `session` (stage `recorder.STREAM`).
     pub async fn recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
-        let recorder = self.spawn_recorder::<R>(session).await;
+        self.named_recorder::<R>(session, R::STREAM).await
+    }
+
+    /// Spawns the recorder of the stream `stream` of kind `R` (a further board's, say) into
+    /// `session` (stage `recorder.STREAM`).
+    pub async fn named_recorder<R: StreamRecord>(&self, session: &Arc<Session>, stream: &str) -> ActorRef<Recorder<R>> {
+        let recorder = self.spawn_recorder::<R>(session, stream).await;
         self.drain_order
             .lock()
             .unwrap_or_else(|p| p.into_inner())
-            .push((recorder_name::<R>(), recorder.clone().reply_recipient::<Drain>()));
+            .push((recorder_name(stream), recorder.clone().reply_recipient::<Drain>()));
         recorder
     }
 
-    /// Spawns the recorder of stream `R` and schedules its stream to be closed at shutdown.
-    async fn spawn_recorder<R: StreamRecord>(&self, session: &Arc<Session>) -> ActorRef<Recorder<R>> {
-        let name = recorder_name::<R>();
-        let args = RecorderArgs::<R>::new(session.clone(), self.stage_context(&name));
+    /// Spawns the recorder of `stream` and schedules its stream to be closed at shutdown.
+    async fn spawn_recorder<R: StreamRecord>(&self, session: &Arc<Session>, stream: &str) -> ActorRef<Recorder<R>> {
+        let name = recorder_name(stream);
+        let args = RecorderArgs::<R>::named(session.clone(), self.stage_context(&name), stream);
         let recorder = self.spawn_stage::<Recorder<R>>(&name, args, false).await;
         self.closers
             .lock()
@@ -269,7 +275,7 @@ impl Spawner {
     /// Spawns the `pipeline_events` recorder and attaches the event sink to it. It is drained
     /// last at shutdown, after every other stage.
     pub async fn record_events(&self, session: &Arc<Session>) -> ActorRef<Recorder<PipelineEvent>> {
-        let recorder = self.spawn_recorder::<PipelineEvent>(session).await;
+        let recorder = self.spawn_recorder::<PipelineEvent>(session, PipelineEvent::STREAM).await;
         *self.events_recorder.lock().unwrap_or_else(|p| p.into_inner()) =
             Some(recorder.clone().reply_recipient::<Drain>());
         self.events.attach(recorder.clone().recipient::<Rows<PipelineEvent>>());
@@ -304,7 +310,7 @@ impl Spawner {
         // replay's close (`docs/benchmarks.md`, acquisition). The events stream closes last,
         // so that what the others report while closing is recorded.
         let closers = std::mem::take(&mut *self.closers.lock().unwrap_or_else(|p| p.into_inner()));
-        let events_stream = recorder_name::<PipelineEvent>();
+        let events_stream = recorder_name(PipelineEvent::STREAM);
         let (events_closers, closers): (Vec<_>, Vec<_>) =
             closers.into_iter().partition(|(name, _)| *name == events_stream);
         let mut closing = tokio::task::JoinSet::new();
@@ -321,9 +327,9 @@ impl Spawner {
     }
 }
 
-/// The stage name of stream `R`'s recorder, `recorder.STREAM`.
-fn recorder_name<R: StreamRecord>() -> String {
-    format!("recorder.{}", R::STREAM)
+/// The stage name of a stream's recorder, `recorder.STREAM`.
+fn recorder_name(stream: &str) -> String {
+    format!("recorder.{stream}")
 }
 
 /// Asks recorder `name` to close its stream, and says so if it could not.

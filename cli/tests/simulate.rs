@@ -168,6 +168,28 @@ fn replaying_a_simulated_session_recovers_the_truth() {
     assert!(mean < 0.5, "synchronized markers {mean} mm from the truth");
 }
 
+/// A session of a rig (a second board's `raw_serial.board1` beside the first's) is refused
+/// by `replay`, which knows one board's layout, rather than replayed without that board.
+#[test]
+fn replay_refuses_a_rig_of_several_boards_naming_the_further_board() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    simulate(&sim, "3");
+    let streams = sim.join("streams");
+    let second = streams.join("raw_serial.board1");
+    std::fs::create_dir_all(&second).unwrap();
+    for f in std::fs::read_dir(streams.join("raw_serial")).unwrap() {
+        let f = f.unwrap();
+        std::fs::copy(f.path(), second.join(f.file_name())).unwrap();
+    }
+    let rows = StreamReader::<RawSerialChunk>::open_named(&sim, "raw_serial.board1").unwrap().read_all().unwrap();
+    assert!(!rows.is_empty());
+    let o = stretchcap(&["replay", sim.to_str().unwrap(), "--out", dir.path().join("rep").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("raw_serial.board1") && err.contains("more than one board"), "{err}");
+    assert!(!dir.path().join("rep").exists(), "a refused replay made its session");
+}
+
 /// UDP loss, duplicates and reordering: duplicates are dropped and counted, every other
 /// frame is kept, and the rounds still synchronize.
 #[test]

@@ -13,6 +13,7 @@ use stretchcap_schemas::streams::{
     BaselineCorrection, BoardReading, CellFrame, ClockEstimate, LabelAssignment, LabeledFrame, MocapFrame,
     ModelPrediction, RawDatagram, RawSerialChunk, ReconstructedMesh, ReconstructionLatency, SyncedFrame,
 };
+use stretchcap_schemas::{StreamRecord, board_stream};
 use stretchcap_sensor::physics::{Ne555, plate_capacitance_pf};
 use stretchcap_sensor::{Layout, Readout};
 use stretchcap_sessions::Session;
@@ -54,6 +55,35 @@ pub struct GraphSpec {
     pub reconstruction: Option<LiveReconstruction>,
     /// Clock fits carried from session to session (the capture service).
     pub warm_clocks: Option<WarmClocks>,
+    /// The rig's boards after the first (a lab with several sensors on one subject): each
+    /// gets a board stage (`board.N`), a synchronizer (`synchronizer.N`) fed by the one
+    /// mocap, and streams of its own (`KIND.boardN`, [`stretchcap_schemas::board_stream`]),
+    /// N counted from 0 for the first board. The labeler and the reconstructor follow the
+    /// first board.
+    pub more_boards: Vec<BoardSpec>,
+}
+
+/// One board of a rig: what its stage needs to know of its sensor.
+#[derive(Clone, Debug)]
+pub struct BoardSpec {
+    /// The layout's readout.
+    pub readout: Readout,
+    /// The board's NE555 resistors.
+    pub ne555: Ne555,
+    /// Each cell's rest capacitance, pF (for the area-ratio column).
+    pub rest_pf: Vec<f64>,
+}
+
+impl BoardSpec {
+    /// The board of a recorded or simulated take of `layout` (ε_r and dielectric thickness
+    /// give the rest capacitances).
+    pub fn of_layout(layout: &Layout, ne555: Ne555, epsilon_r: f64, dielectric_mm: f64) -> BoardSpec {
+        BoardSpec {
+            readout: Readout::for_layout(layout),
+            ne555,
+            rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, epsilon_r, dielectric_mm)).collect(),
+        }
+    }
 }
 
 /// The live reconstructor of a graph.
@@ -100,10 +130,11 @@ impl GraphSpec {
         dielectric_mm: f64,
         natnet: NatNetVersion,
     ) -> GraphSpec {
+        let board = BoardSpec::of_layout(layout, ne555, epsilon_r, dielectric_mm);
         GraphSpec {
-            readout: Readout::for_layout(layout),
-            ne555,
-            rest_pf: layout.cells.iter().map(|c| plate_capacitance_pf(c.area_mm2, epsilon_r, dielectric_mm)).collect(),
+            readout: board.readout,
+            ne555: board.ne555,
+            rest_pf: board.rest_pf,
             mocap: true,
             natnet,
             clock_frequency: natnet::DEFAULT_CLOCK_FREQUENCY_HZ,
@@ -113,6 +144,7 @@ impl GraphSpec {
             labeler: None,
             reconstruction: None,
             warm_clocks: None,
+            more_boards: Vec::new(),
         }
     }
 }
@@ -133,8 +165,86 @@ where
 /// The running graph.
 pub struct AcquisitionGraph {
     spawner: Spawner,
-    board: ActorRef<BoardStage>,
+    /// The board stages, the first board's first.
+    boards: Vec<ActorRef<BoardStage>>,
     mocap: Option<ActorRef<MocapStage>>,
+}
+
+/// A further board's synchronizer (board `board`, from 1), recording its own
+/// `synced_frames` and `clock_estimates`.
+async fn spawn_more_synchronizer(
+    spawner: &Spawner,
+    session: &Arc<Session>,
+    spec: &GraphSpec,
+    board: usize,
+) -> ActorRef<Synchronizer> {
+    let name = format!("synchronizer.{board}");
+    let synced = spawner.named_recorder::<SyncedFrame>(session, &board_stream(SyncedFrame::STREAM, board)).await;
+    let clocks = spawner.named_recorder::<ClockEstimate>(session, &board_stream(ClockEstimate::STREAM, board)).await;
+    let args = SynchronizerArgs {
+        stage: spawner.stage_context(&name),
+        wait_ns: spec.sync_wait_ns,
+        margin_ns: spec.sync_margin_ns,
+        expect_mocap: spec.mocap,
+        warm: None,
+        out: SyncOutputs {
+            synced: vec![spawner.edge(&format!("{name}->{}", synced_name(board)), "recorder", &synced)],
+            clocks: spawner.edge(
+                &format!("{name}->{}", board_stream(ClockEstimate::STREAM, board)),
+                "recorder",
+                &clocks,
+            ),
+        },
+    };
+    spawner.supervise::<Synchronizer>(&name, args).await
+}
+
+fn synced_name(board: usize) -> String {
+    board_stream(SyncedFrame::STREAM, board)
+}
+
+/// A further board's stage (board `board`, from 1), recording its own `raw_serial` (if
+/// asked), `board_readings` and `cell_frames`, its rounds and readings to `sync`.
+async fn spawn_more_board(
+    spawner: &Spawner,
+    session: &Arc<Session>,
+    spec: &BoardSpec,
+    record_raw: bool,
+    board: usize,
+    sync: &ActorRef<Synchronizer>,
+) -> ActorRef<BoardStage> {
+    let name = format!("board.{board}");
+    let raw = if record_raw {
+        let stream = board_stream(RawSerialChunk::STREAM, board);
+        let rec = spawner.named_recorder::<RawSerialChunk>(session, &stream).await;
+        Some(spawner.edge(&format!("{name}->{stream}"), "recorder", &rec))
+    } else {
+        None
+    };
+    let readings_stream = board_stream(BoardReading::STREAM, board);
+    let cells_stream = board_stream(CellFrame::STREAM, board);
+    let readings = spawner.named_recorder::<BoardReading>(session, &readings_stream).await;
+    let cells = spawner.named_recorder::<CellFrame>(session, &cells_stream).await;
+    let sync_name = format!("synchronizer.{board}");
+    let args = BoardStageArgs {
+        stage: spawner.stage_context(&name),
+        readout: spec.readout.clone(),
+        ne555: spec.ne555,
+        rest_pf: spec.rest_pf.clone(),
+        out: BoardOutputs {
+            raw,
+            readings: vec![
+                spawner.edge(&format!("{name}->{readings_stream}"), "recorder", &readings),
+                spawner.edge(&format!("{name}->{sync_name}.clock"), "synchronizer", sync),
+            ],
+            cells: vec![
+                spawner.edge(&format!("{name}->{cells_stream}"), "recorder", &cells),
+                spawner.edge(&format!("{name}->{sync_name}"), "synchronizer", sync),
+            ],
+        },
+        realtime: None,
+    };
+    spawner.supervise::<BoardStage>(&name, args).await
 }
 
 impl AcquisitionGraph {
@@ -185,6 +295,10 @@ impl AcquisitionGraph {
                 },
             )
             .await;
+        let mut more_syncs = Vec::new();
+        for board in 1..=spec.more_boards.len() {
+            more_syncs.push(spawn_more_synchronizer(&spawner, session, &spec, board).await);
+        }
         let mocap = if spec.mocap {
             let raw = if spec.record_raw {
                 let rec = spawner.recorder::<RawDatagram>(session).await;
@@ -209,6 +323,9 @@ impl AcquisitionGraph {
                                 ]
                                 .into_iter()
                                 .chain(labeler.iter().map(|l| spawner.edge("mocap-ingest->labeler", "labeler", l)))
+                                .chain(more_syncs.iter().enumerate().map(|(i, s)| {
+                                    spawner.edge(&format!("mocap-ingest->synchronizer.{}", i + 1), "synchronizer", s)
+                                }))
                                 .collect(),
                             },
                         },
@@ -286,8 +403,11 @@ impl AcquisitionGraph {
         };
         // A live reconstructor's rounds come from the board stage: it takes a core when bytes
         // come as the reconstructor does, or a round waits for a worker behind a recorder.
-        let board = supervise_live::<BoardStage>(&spawner, "board", board_args, realtime).await;
-        AcquisitionGraph { spawner, board, mocap }
+        let mut boards = vec![supervise_live::<BoardStage>(&spawner, "board", board_args, realtime).await];
+        for (i, (more, sync)) in spec.more_boards.iter().zip(&more_syncs).enumerate() {
+            boards.push(spawn_more_board(&spawner, session, more, spec.record_raw, i + 1, sync).await);
+        }
+        AcquisitionGraph { spawner, boards, mocap }
     }
 
     /// The spawner (for events and stage status).
@@ -295,19 +415,25 @@ impl AcquisitionGraph {
         &self.spawner
     }
 
-    /// Where the board's bytes go.
+    /// Where the (first) board's bytes go.
     pub fn serial_input(&self) -> Edge<SerialBytes> {
-        self.spawner.edge("source->board", "board", &self.board)
+        self.spawner.edge("source->board", "board", &self.boards[0])
     }
 
-    /// Where batches of the board's reads go (a replay: one message for many reads).
+    /// Where batches of the (first) board's reads go (a replay: one message for many reads).
     pub fn serial_batch_input(&self) -> Edge<Rows<SerialBytes>> {
-        self.spawner.edge("source->board", "board", &self.board)
+        self.spawner.edge("source->board", "board", &self.boards[0])
     }
 
-    /// Where the serial port's state changes go.
+    /// Where batches of each board's reads go, the first board's first.
+    pub fn serial_batch_inputs(&self) -> Vec<Edge<Rows<SerialBytes>>> {
+        let name = |i: usize| if i == 0 { "source->board".to_string() } else { format!("source->board.{i}") };
+        self.boards.iter().enumerate().map(|(i, b)| self.spawner.edge(&name(i), "board", b)).collect()
+    }
+
+    /// Where the (first) board's serial port's state changes go.
     pub fn port_events(&self) -> Edge<PortEvent> {
-        self.spawner.edge("source->board.port", "board", &self.board)
+        self.spawner.edge("source->board.port", "board", &self.boards[0])
     }
 
     /// Where the mocap's datagrams go, if the graph has a mocap.

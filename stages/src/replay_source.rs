@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use stretchcap_schemas::streams::{RawDatagram, RawSerialChunk};
+use stretchcap_schemas::{StreamRecord, board_stream};
 use stretchcap_sessions::{SessionError, StreamReader};
 
 use crate::board::SerialBytes;
@@ -47,48 +48,101 @@ pub async fn replay_raw(
     to_mocap: Option<Edge<Rows<Datagram>>>,
     pace: Pace,
 ) -> ReplayStats {
+    replay_rig(vec![serial], natnet, vec![to_board], to_mocap, pace).await
+}
+
+/// Reads the raw streams of every board of a rig's session (`raw_serial`, then
+/// `raw_serial.board1`, ... while they exist; see [`stretchcap_schemas::board_stream`]) and
+/// its `raw_natnet`.
+pub fn read_raw_rig(session: &Path) -> Result<(Vec<Vec<RawSerialChunk>>, Vec<RawDatagram>), SessionError> {
+    let names = stretchcap_sessions::stream_names(session)?;
+    let (first, natnet) = read_raw(session)?;
+    let mut boards = vec![first];
+    loop {
+        let name = board_stream(RawSerialChunk::STREAM, boards.len());
+        if !names.contains(&name) {
+            break;
+        }
+        boards.push(StreamReader::open_named(session, &name)?.read_all()?);
+    }
+    Ok((boards, natnet))
+}
+
+/// Where the next row comes from: a board (its index) or the mocap.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Source {
+    Board(usize),
+    Mocap,
+}
+
+/// [`replay_raw`] for a rig of several boards: `serial[i]` goes to `to_boards[i]`, every
+/// row in host-time order (at a tie, boards before the mocap and a lower board first), each
+/// turn's rows as one batch to each board that has some and one to the mocap stage.
+pub async fn replay_rig(
+    serial: Vec<Vec<RawSerialChunk>>,
+    natnet: Vec<RawDatagram>,
+    to_boards: Vec<Edge<Rows<SerialBytes>>>,
+    to_mocap: Option<Edge<Rows<Datagram>>>,
+    pace: Pace,
+) -> ReplayStats {
     let start = serial
-        .first()
+        .iter()
+        .filter_map(|b| b.first())
         .map(|r| r.host_time_ns.0)
-        .into_iter()
         .chain(natnet.first().map(|r| r.host_time_ns.0))
         .min()
         .unwrap_or(0);
     let pacer = Pacer::start(pace, start);
     let mut stats = ReplayStats::default();
-    let (mut s, mut n) = (serial.into_iter().peekable(), natnet.into_iter().peekable());
-    loop {
-        let next = |s: &mut std::iter::Peekable<std::vec::IntoIter<RawSerialChunk>>,
-                    n: &mut std::iter::Peekable<std::vec::IntoIter<RawDatagram>>| {
-            match (s.peek(), n.peek()) {
-                (Some(a), Some(b)) => {
-                    Some((a.host_time_ns.0 <= b.host_time_ns.0, a.host_time_ns.0.min(b.host_time_ns.0)))
-                }
-                (Some(a), None) => Some((true, a.host_time_ns.0)),
-                (None, Some(b)) => Some((false, b.host_time_ns.0)),
-                (None, None) => None,
+    let mut boards: Vec<_> = serial.into_iter().map(|b| b.into_iter().peekable()).collect();
+    let mut n = natnet.into_iter().peekable();
+    // The earliest head of all sources, with its host time.
+    let next = |boards: &mut Vec<std::iter::Peekable<std::vec::IntoIter<RawSerialChunk>>>,
+                n: &mut std::iter::Peekable<std::vec::IntoIter<RawDatagram>>| {
+        let mut best: Option<(Source, u64)> = None;
+        for (i, b) in boards.iter_mut().enumerate() {
+            if let Some(r) = b.peek()
+                && best.is_none_or(|(_, t)| r.host_time_ns.0 < t)
+            {
+                best = Some((Source::Board(i), r.host_time_ns.0));
             }
-        };
-        let Some((_, first)) = next(&mut s, &mut n) else { break };
+        }
+        if let Some(r) = n.peek()
+            && best.is_none_or(|(_, t)| r.host_time_ns.0 < t)
+        {
+            best = Some((Source::Mocap, r.host_time_ns.0));
+        }
+        best
+    };
+    loop {
+        let Some((_, first)) = next(&mut boards, &mut n) else { break };
         pacer.wait_for(first).await;
-        let (mut reads, mut datagrams) = (Vec::new(), Vec::new());
-        while reads.len() + datagrams.len() < REPLAY_BATCH {
-            let Some((serial_next, t)) = next(&mut s, &mut n) else { break };
+        let mut reads: Vec<Vec<SerialBytes>> = vec![Vec::new(); boards.len()];
+        let (mut datagrams, mut taken) = (Vec::new(), 0);
+        while taken < REPLAY_BATCH {
+            let Some((source, t)) = next(&mut boards, &mut n) else { break };
             if t > first && !pacer.is_due(t) {
                 break;
             }
-            if serial_next {
-                let Some(r) = s.next() else { break };
-                reads.push(SerialBytes { host_time_ns: r.host_time_ns, bytes: r.bytes });
-            } else {
-                let Some(r) = n.next() else { break };
-                datagrams.push(Datagram { host_time_ns: r.host_time_ns, source: r.source, bytes: r.bytes });
+            match source {
+                Source::Board(i) => {
+                    let Some(r) = boards[i].next() else { break };
+                    reads[i].push(SerialBytes { host_time_ns: r.host_time_ns, bytes: r.bytes });
+                }
+                Source::Mocap => {
+                    let Some(r) = n.next() else { break };
+                    datagrams.push(Datagram { host_time_ns: r.host_time_ns, source: r.source, bytes: r.bytes });
+                }
+            }
+            taken += 1;
+        }
+        for (reads, to) in reads.into_iter().zip(&to_boards) {
+            let nr = reads.len() as u64;
+            if nr > 0 && to.send(Rows(reads)).await.is_ok() {
+                stats.serial_chunks += nr;
             }
         }
-        let (nr, nd) = (reads.len() as u64, datagrams.len() as u64);
-        if nr > 0 && to_board.send(Rows(reads)).await.is_ok() {
-            stats.serial_chunks += nr;
-        }
+        let nd = datagrams.len() as u64;
         if nd > 0
             && let Some(to) = &to_mocap
             && to.send(Rows(datagrams)).await.is_ok()

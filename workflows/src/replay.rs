@@ -105,6 +105,17 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
     if serial.is_empty() {
         bail!("{} has no raw_serial rows to replay", args.session.display());
     }
+    // A rig's further boards have layouts of their own that its manifest does not give
+    // (`bench acquisition --rig large` writes such sessions); leaving them out would look
+    // like a replay of the whole take.
+    let streams = stretchcap_sessions::stream_names(&args.session).context("listing the streams")?;
+    let kind = stretchcap_schemas::streams::RawSerialChunk::STREAM;
+    if let Some(more) = streams.iter().find(|n| stretchcap_schemas::board_of(n, kind).is_some_and(|b| b > 0)) {
+        bail!(
+            "{} records more than one board ({more}); replay reads one board's layout and cannot replay a rig",
+            args.session.display()
+        );
+    }
     if args.view.is_some() && args.model.is_none() {
         bail!("--view shows the reconstruction: it needs --model");
     }

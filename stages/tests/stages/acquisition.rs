@@ -61,6 +61,7 @@ async fn pty_and_udp_capture_matches_the_truth() {
         labeler: None,
         reconstruction: None,
         warm_clocks: None,
+        more_boards: Vec::new(),
     };
     let graph = AcquisitionGraph::spawn(Spawner::new(cfg.clone(), clock.clone()), &session, spec.clone()).await;
     // The emulators: a pty for the board, a NatNet server for the mocap.

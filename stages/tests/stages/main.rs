@@ -8,5 +8,6 @@ mod acquisition;
 mod board_stage;
 mod natnet_reconnect;
 mod reconstructor_stage;
+mod rig;
 mod serial_backlog;
 mod sync_fault;
