@@ -2,10 +2,13 @@
 //!
 //! Every table is registered under its own name: `sessions` and one per stream
 //! (`raw_serial`, `cell_frames`, `labeled_frames`, ...), each stream table with its
-//! `session_id` partition column.
+//! `session_id` partition column. A rig's further boards' streams keep their names whole,
+//! dot included (`"cell_frames.board1"`, quoted in SQL), rather than reading as a schema
+//! and a table.
 
 use deltalake::DeltaTableBuilder;
 use deltalake::arrow::array::RecordBatch;
+use deltalake::datafusion::common::TableReference;
 use deltalake::datafusion::prelude::SessionContext;
 use deltalake::delta_datafusion::DeltaSessionContext;
 use futures::TryStreamExt as _;
@@ -59,7 +62,7 @@ pub async fn context(archive: &Archive) -> Result<SessionContext> {
             sql: String::new(),
             detail: format!("reading `{name}` ({url}): {e}"),
         })?;
-        ctx.register_table(name.as_str(), provider)
+        ctx.register_table(TableReference::bare(name.as_str()), provider)
             .map_err(|e| ArchiveError::Query { sql: String::new(), detail: format!("registering `{name}`: {e}") })?;
     }
     Ok(ctx)

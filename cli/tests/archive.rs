@@ -54,6 +54,14 @@ fn sessions_pushed_at_once_land_once_and_every_reader_counts_inspects_rows() {
     let (a, b) = (tmp.path().join("take-a"), tmp.path().join("take-b"));
     simulate(&a, "1");
     simulate(&b, "2");
+    // take-b as a rig's session: a second board's cells beside the first's, as
+    // `cell_frames.board1` (here the first board's again).
+    let streams = b.join("streams");
+    std::fs::create_dir_all(streams.join("cell_frames.board1")).unwrap();
+    for f in std::fs::read_dir(streams.join("cell_frames")).unwrap() {
+        let f = f.unwrap();
+        std::fs::copy(f.path(), streams.join("cell_frames.board1").join(f.file_name())).unwrap();
+    }
     let archive = tmp.path().join("archive");
     let to = archive.to_str().unwrap();
 
@@ -109,6 +117,9 @@ fn sessions_pushed_at_once_land_once_and_every_reader_counts_inspects_rows() {
             assert_eq!(python["streams"][stream][id].as_u64(), Some(*n), "{id} {stream}");
         }
     }
+    let board1 =
+        ok(&stretchcap(&["query", "--archive", to, "--json", r#"SELECT count(*) AS n FROM "cell_frames.board1""#]));
+    assert_eq!(board1[0]["n"].as_u64(), inspected(&b).get("cell_frames.board1").copied(), "{board1}");
     let sessions = python["sessions"].as_array().unwrap();
     assert_eq!(sessions.len(), 2, "{sessions:?}");
     assert!(sessions.iter().all(|s| s["rig"] == "bench-rig" && s["kind"] == "simulation"), "{sessions:?}");
