@@ -1,6 +1,8 @@
 //! `stretchcap bench acquisition`: the highest sustained rate the acquisition graph
 //! records with zero loss, measured by replaying a simulated take at full speed (the graph
-//! blocks on full queues rather than dropping, and every raw row is checked to arrive).
+//! blocks on full queues rather than dropping, and every raw row is checked to arrive):
+//! one board of a scenario's sheet, or (`--rig large`) four 144-cell boards and 200
+//! markers at 360 Hz (`acq_rig`).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -9,21 +11,42 @@ use serde::Serialize;
 use stretchcap_actors::Pace;
 use stretchcap_actors::{Spawner, SystemClock};
 use stretchcap_emulators::record::record_world;
-use stretchcap_emulators::shipped::load_scenario;
-use stretchcap_schemas::streams::{RawDatagram, RawSerialChunk};
+use stretchcap_emulators::world::WorldSpec;
+use stretchcap_schemas::streams::{BoardReading, CellFrame, RawDatagram, RawSerialChunk};
+use stretchcap_schemas::{StreamRecord, board_stream};
 use stretchcap_sessions::{Anchors, FlushPolicy, Session};
-use stretchcap_sim::{Scenario, World, WorldParams};
 use stretchcap_stages::graph::{AcquisitionGraph, GraphSpec};
-use stretchcap_stages::replay_source::{read_raw, replay_raw};
+use stretchcap_stages::replay_source::{read_raw, replay_rig};
 use stretchcap_workflows::Context;
 
 use crate::Table;
+use crate::acq_rig;
+
+/// Which rig `bench acquisition` replays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum Rig {
+    /// One board: the scenario's sheet, with its mocap.
+    #[default]
+    One,
+    /// Four 144-cell boards (biceps sheets) and 200 markers at 360 Hz.
+    Large,
+}
 
 /// `bench acquisition`'s figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct AcquisitionFigures {
-    /// The scenario.
+    /// The rig.
+    pub rig: Rig,
+    /// The scenario (of every board's sheet).
     pub scenario: String,
+    /// Boards of the rig.
+    pub boards: usize,
+    /// The mocap's frame rate in the take, Hz.
+    pub mocap_hz: f64,
+    /// The most markers in one of the take's mocap frames.
+    pub markers_per_frame: usize,
     /// Simulated seconds of the take.
     pub seconds: f64,
     /// The take's board rounds.
@@ -51,29 +74,44 @@ pub struct AcquisitionFigures {
     pub x_board_8_hz: f64,
     /// The lesser of the two: how many times the paper's rates the graph sustained.
     pub x_paper: f64,
+    /// Simulated seconds over wall seconds: how many times the take's own rates (every
+    /// board's and the mocap's) the graph sustained.
+    pub x_real_time: f64,
     /// Raw serial chunks, raw datagrams and mocap frames that did not reach the session.
     pub lost: u64,
 }
 
-/// Runs the benchmark on `seconds` of the `scenario` take, replayed `repeats` times (at
-/// least once) into a fresh session each; the figures are the repeat of median wall time's,
-/// with every repeat's wall time beside them.
-pub fn run(scenario: &str, seconds: f64, repeats: usize) -> stretchcap_workflows::Result<AcquisitionFigures> {
-    let l = load_scenario(scenario, None)?;
-    let s = Scenario::new(l.spec.clone(), &l.layout, l.mesh.clone(), 1, seconds)?;
+/// The scenario of `bench acquisition`'s one board unless one is named.
+pub const DEFAULT_SCENARIO: &str = "elbow";
+
+/// Runs the benchmark on `seconds` of the `rig`'s take (of `scenario` for one board, by
+/// default [`DEFAULT_SCENARIO`]; the large rig's sheets are its own, and naming one is
+/// refused), replayed `repeats` times (at least once) into a fresh session each; the
+/// figures are the repeat of median wall time's, with every repeat's wall time beside them.
+pub fn run(
+    rig: Rig,
+    scenario: Option<&str>,
+    seconds: f64,
+    repeats: usize,
+) -> stretchcap_workflows::Result<AcquisitionFigures> {
     let dir = tempfile::tempdir()?;
-    let source = Session::create(
-        &dir.path().join("sim"),
-        serde_json::json!({}),
-        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
-        FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 1_000_000, ..FlushPolicy::default() },
-    )?;
-    let summary = record_world(World::new(s, &l.layout, WorldParams::default(), 1), &source, "127.0.0.1:1511", |_| {})?;
-    source.close(serde_json::json!({}))?;
-    let (serial, datagrams) = read_raw(source.dir())?;
-    let sensor = &l.spec.sensor;
-    let params = WorldParams::default();
-    let spec = GraphSpec::replay(&l.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
+    let (take, scenario) = match (rig, scenario) {
+        (Rig::One, s) => {
+            let s = s.unwrap_or(DEFAULT_SCENARIO);
+            (one_board(s, seconds, dir.path())?, s.to_string())
+        }
+        (Rig::Large, None) => (acq_rig::large_rig(seconds)?, acq_rig::SCENARIO.to_string()),
+        (Rig::Large, Some(s)) => {
+            return Err(stretchcap_workflows::Error::msg(format!(
+                "--scenario {s}: the large rig's four boards read the {} sheet; a scenario applies to --rig one",
+                acq_rig::SCENARIO
+            )));
+        }
+    };
+    let (boards, take_rounds, take_frames) = (take.serial.len(), take.rounds, take.frames);
+    let markers_per_frame = most_markers(&take.datagrams, take.spec.natnet);
+    let mocap_hz = if seconds > 0.0 { take_frames as f64 / seconds } else { 0.0 };
+    let (spec, serial, datagrams) = (take.spec, take.serial, take.datagrams);
     let replay = |i: usize, serial, datagrams| -> stretchcap_workflows::Result<Run> {
         let out = dir.path().join(format!("out-{i}"));
         let run = replay_once(serial, datagrams, spec.clone(), &out)?;
@@ -95,10 +133,14 @@ pub fn run(scenario: &str, seconds: f64, repeats: usize) -> stretchcap_workflows
     let r = &runs[runs.len() / 2];
     let (x_mocap, x_board) = (r.frames / r.wall_s / crate::PAPER_MOCAP_HZ, r.rounds / r.wall_s / 8.0);
     Ok(AcquisitionFigures {
-        scenario: scenario.to_string(),
+        rig,
+        scenario,
+        boards,
+        mocap_hz,
+        markers_per_frame,
         seconds,
-        take_rounds: summary.rounds,
-        take_mocap_frames: summary.mocap_frames,
+        take_rounds,
+        take_mocap_frames: take_frames,
         wall_s: r.wall_s,
         feed_s: r.feed_s,
         drain_s: r.wall_s - r.feed_s,
@@ -109,8 +151,42 @@ pub fn run(scenario: &str, seconds: f64, repeats: usize) -> stretchcap_workflows
         x_mocap_100_hz: x_mocap,
         x_board_8_hz: x_board,
         x_paper: x_mocap.min(x_board),
+        x_real_time: seconds / r.wall_s,
         lost,
     })
+}
+
+/// One board's take of `scenario` (its sheet and board as `simulate` builds them, seed 1),
+/// simulated into a session under `dir` and read back.
+fn one_board(scenario: &str, seconds: f64, dir: &std::path::Path) -> stretchcap_workflows::Result<acq_rig::RigTake> {
+    let mut spec = WorldSpec::shipped(scenario);
+    spec.duration = Some(seconds);
+    let built = spec.build()?;
+    let source = Session::create(
+        &dir.join("sim"),
+        serde_json::json!({}),
+        Anchors { wall_origin_ns: 0, monotonic_start_ns: 0 },
+        FlushPolicy { rows: 65_536, interval_ms: 5_000, segment_rows: 1_000_000, ..FlushPolicy::default() },
+    )?;
+    let summary = record_world(built.world(), &source, "127.0.0.1:1511", |_| {})?;
+    source.close(serde_json::json!({}))?;
+    let (serial, datagrams) = read_raw(source.dir())?;
+    let (sensor, params) = (&built.scenario.spec.sensor, &built.params);
+    let spec =
+        GraphSpec::replay(&built.layout, params.board.ne555, sensor.epsilon_r, sensor.dielectric_mm, params.natnet);
+    Ok(acq_rig::RigTake { serial: vec![serial], datagrams, rounds: summary.rounds, frames: summary.mocap_frames, spec })
+}
+
+/// The most labeled markers in one of `datagrams`' frames.
+fn most_markers(datagrams: &[RawDatagram], version: stretchcap_protocol::natnet::NatNetVersion) -> usize {
+    datagrams
+        .iter()
+        .filter_map(|d| match stretchcap_protocol::natnet::decode_packet(&d.bytes, version) {
+            Ok(stretchcap_protocol::natnet::Packet::Frame(f)) => Some(f.labeled_markers.len()),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0)
 }
 
 /// One replay's times and what it recorded.
@@ -123,14 +199,16 @@ struct Run {
     lost: u64,
 }
 
-/// Replays the raw rows through a fresh graph at full speed into a new session at `out`.
+/// Replays the raw rows (per board) through a fresh graph at full speed into a new
+/// session at `out`.
 fn replay_once(
-    serial: Vec<RawSerialChunk>,
+    serial: Vec<Vec<RawSerialChunk>>,
     datagrams: Vec<RawDatagram>,
     spec: GraphSpec,
     out: &std::path::Path,
 ) -> stretchcap_workflows::Result<Run> {
-    let (chunks, packets) = (serial.len() as u64, datagrams.len() as u64);
+    let chunks: Vec<u64> = serial.iter().map(|b| b.len() as u64).collect();
+    let packets = datagrams.len() as u64;
     let config = Arc::new(stretchcap_settings::SessionConfig::new("bench", out));
     let recorded = Session::create(
         out,
@@ -143,7 +221,7 @@ fn replay_once(
     let stats = rt.block_on(async {
         let graph = AcquisitionGraph::spawn(Spawner::new(config, SystemClock::shared()), &recorded, spec).await;
         let stats =
-            replay_raw(serial, datagrams, graph.serial_batch_input(), graph.datagram_batch_input(), Pace::Max).await;
+            replay_rig(serial, datagrams, graph.serial_batch_inputs(), graph.datagram_batch_input(), Pace::Max).await;
         let fed = t0.elapsed().as_secs_f64();
         let status = graph.shutdown().await;
         (stats, status, fed)
@@ -152,17 +230,23 @@ fn replay_once(
     recorded.close(stats.1).context("closing")?;
     let inspect = stretchcap_sessions::inspect(recorded.dir())?;
     let rows = |n: &str| inspect.streams.iter().find(|s| s.name == n).map_or(0, |s| s.rows);
+    let boards = 0..chunks.len();
+    let summed = |kind: &str| boards.clone().map(|b| rows(&board_stream(kind, b))).sum::<u64>();
     // The graph blocks on full queues instead of dropping, so nothing should be lost; what
     // is, is counted (and the rates then overstate what was sustained).
-    let lost = chunks.saturating_sub(rows("raw_serial"))
+    let lost = chunks
+        .iter()
+        .enumerate()
+        .map(|(b, &n)| n.saturating_sub(rows(&board_stream(RawSerialChunk::STREAM, b))))
+        .sum::<u64>()
         + packets.saturating_sub(rows("raw_natnet"))
         + packets.saturating_sub(rows("mocap_frames"));
     Ok(Run {
         wall_s: wall,
         feed_s: stats.2,
         frames: rows("mocap_frames") as f64,
-        rounds: rows("cell_frames") as f64,
-        readings: rows("board_readings") as f64,
+        rounds: summed(CellFrame::STREAM) as f64,
+        readings: summed(BoardReading::STREAM) as f64,
         lost,
     })
 }
@@ -171,16 +255,19 @@ impl Table for AcquisitionFigures {
     fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
         row!(
             out,
-            "| take | wall s (feed + drain) | mocap frames/s | × 100 Hz | board rounds/s | × 8 Hz | readings/s | lost |"
+            "| take | wall s (feed + drain) | mocap frames/s | × 100 Hz | board rounds/s | × 8 Hz | readings/s | × real time | lost |"
         );
-        row!(out, "|---|---|---|---|---|---|---|---|");
+        row!(out, "|---|---|---|---|---|---|---|---|---|");
+        let boards = if self.boards == 1 { String::new() } else { format!("{} boards, ", self.boards) };
         row!(
             out,
-            "| {} {:.0} s ({} rounds, {} frames) | {:.2} ({:.2} + {:.2}) | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
+            "| {} {:.0} s ({boards}{} rounds, {} frames of up to {} markers at {:.0} Hz) | {:.2} ({:.2} + {:.2}) | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.1} | {} |",
             self.scenario,
             self.seconds,
             self.take_rounds,
             self.take_mocap_frames,
+            self.markers_per_frame,
+            self.mocap_hz,
             self.wall_s,
             self.feed_s,
             self.drain_s,
@@ -189,6 +276,7 @@ impl Table for AcquisitionFigures {
             self.board_rounds_per_s,
             self.x_board_8_hz,
             self.readings_per_s,
+            self.x_real_time,
             self.lost
         );
         if self.wall_s_runs.len() > 1 {
@@ -196,5 +284,19 @@ impl Table for AcquisitionFigures {
             row!(out, "\n{} replays, wall s in turn: {}; the table is the median's.", walls.len(), walls.join(", "));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scenario_for_the_large_rig_is_refused_naming_it() {
+        let err = match run(Rig::Large, Some("wrist"), 1.0, 1) {
+            Err(e) => e.to_string(),
+            Ok(f) => panic!("ran {f:?}"),
+        };
+        assert!(err.contains("--scenario wrist") && err.contains("--rig one"), "{err}");
     }
 }

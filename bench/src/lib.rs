@@ -13,13 +13,14 @@ macro_rules! row {
 }
 
 mod acq;
+mod acq_rig;
 mod label;
 mod live;
 mod sessions;
 mod sim;
 mod train;
 
-pub use acq::{AcquisitionFigures, run as acquisition};
+pub use acq::{AcquisitionFigures, Rig, run as acquisition};
 pub use label::{DeformFigures, DeformMethod, LabelFigures, deform, label};
 pub use live::{Args as LiveArgs, LiveFigures, LiveModel, TotalMs, run as live};
 pub use sessions::{SessionsFigures, run as sessions};

@@ -76,6 +76,14 @@ fn every_bench_prints_one_json_document_with_its_figures() {
     assert!(v["x_paper"].as_f64().unwrap() > 0.0, "{v}");
     assert_eq!(v["wall_s_runs"].as_array().map(Vec::len), Some(2), "{v}");
     assert_eq!(v["lost"], 0, "{v}");
+    let v = bench(&["acquisition", "--rig", "large", "--seconds", "2"]);
+    assert_eq!(
+        (v["rig"].as_str(), v["boards"].as_u64(), v["markers_per_frame"].as_u64()),
+        (Some("large"), Some(4), Some(200)),
+        "{v}"
+    );
+    assert!((v["mocap_hz"].as_f64().unwrap() - 360.0).abs() < 5.0, "{v}");
+    assert!(v["x_real_time"].as_f64().unwrap() > 0.0 && v["lost"] == 0, "{v}");
     let v = bench(&["sim", "wrist", "--seconds", "2"]);
     assert_eq!(v["scenarios"][0]["scenario"], "wrist", "{v}");
     let v = bench(&["label", "--frames", "600"]);

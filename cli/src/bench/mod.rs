@@ -52,9 +52,13 @@ pub enum BenchCommand {
     /// The highest rate the acquisition graph records with zero loss (a simulated take
     /// replayed at full speed through board, mocap-ingest, synchronizer and recorders).
     Acquisition {
-        /// The scenario.
-        #[arg(long, default_value = "elbow")]
-        scenario: String,
+        /// The rig: `one` board of the scenario's sheet, or `large`: four 144-cell boards
+        /// (biceps sheets) and 200 markers at 360 Hz.
+        #[arg(long, value_enum, default_value = "one")]
+        rig: stretchcap_bench::Rig,
+        /// The scenario of the one board's sheet (default: elbow); refused with `--rig large`.
+        #[arg(long)]
+        scenario: Option<String>,
         /// Simulated seconds.
         #[arg(long, default_value_t = 60.0)]
         seconds: f64,
@@ -129,8 +133,8 @@ pub fn run(BenchArgs { command, json }: BenchArgs) -> anyhow::Result<()> {
         BenchCommand::Sensor { layouts, sigma_pf, rounds, seed } => {
             show("sensor", stretchcap_bench::sensor(&layouts, sigma_pf, rounds, seed)?, json)
         }
-        BenchCommand::Acquisition { scenario, seconds, repeats } => {
-            show("acquisition", stretchcap_bench::acquisition(&scenario, seconds, repeats)?, json)
+        BenchCommand::Acquisition { rig, scenario, seconds, repeats } => {
+            show("acquisition", stretchcap_bench::acquisition(rig, scenario.as_deref(), seconds, repeats)?, json)
         }
         BenchCommand::Sim { scenarios, seconds, seed } => {
             show("sim", stretchcap_bench::sim(&scenarios, seconds, seed)?, json)
