@@ -114,8 +114,7 @@ pub async fn replay_rig(
         }
         best
     };
-    loop {
-        let Some((_, first)) = next(&mut boards, &mut n) else { break };
+    while let Some((_, first)) = next(&mut boards, &mut n) {
         pacer.wait_for(first).await;
         let mut reads: Vec<Vec<SerialBytes>> = vec![Vec::new(); boards.len()];
         let (mut datagrams, mut taken) = (Vec::new(), 0);
