@@ -25,7 +25,7 @@
 //! A `parasitic` frame carries, once per round, the counts read on two unconnected pads;
 //! the host subtracts that capacitance from every reading of the round.
 
-use crc::{CRC_32_ISO_HDLC, Crc};
+use crc::{CRC_32_ISO_HDLC, Crc, Table};
 
 /// The protocol version this codec speaks.
 pub const VERSION: u8 = 1;
@@ -37,7 +37,9 @@ pub const MAX_ENCODED_LEN: usize = 1100;
 pub const MAX_CHANNELS: usize = 255;
 
 const HEADER_LEN: usize = 19;
-const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+/// Slice-by-16 tables (16 KiB) rather than the crate's default byte-at-a-time one: the
+/// board stage checks every frame's CRC at full replay speed.
+const CRC32: Crc<u32, Table<16>> = Crc::<u32, Table<16>>::new(&CRC_32_ISO_HDLC);
 
 /// What a frame reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -180,7 +182,7 @@ pub fn decode_payload(p: &[u8]) -> Result<BoardFrame, FrameError> {
         step: u16::from_le_bytes([body[10], body[11]]),
         timer_hz: u32_at(12),
         periods: u16::from_le_bytes([body[16], body[17]]),
-        counts: (0..n).map(|k| u32_at(HEADER_LEN + 4 * k)).collect(),
+        counts: body[HEADER_LEN..].chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
     })
 }
 
@@ -213,8 +215,6 @@ pub struct DecoderStats {
 #[derive(Clone, Debug, Default)]
 pub struct BoardDecoder {
     buf: Vec<u8>,
-    /// The last chunk's payload, COBS-decoded.
-    payload: Vec<u8>,
     /// Bytes of an over-long chunk already discarded while waiting for its delimiter.
     overflow: usize,
     stats: DecoderStats,
@@ -275,12 +275,10 @@ impl BoardDecoder {
             None
         } else {
             let n = self.buf.len() + 1;
-            // Into a buffer kept between frames (what `cobs::decode_vec` does, without its
-            // allocation per frame).
-            self.payload.clear();
-            self.payload.resize(self.buf.len(), 0);
-            let decoded = match cobs::decode(&self.buf, &mut self.payload) {
-                Ok(report) => decode_payload(&self.payload[..report.frame_size()]),
+            // In place, run by run: the chunk is not needed once decoded, and the crate's
+            // `decode` feeds its streaming state machine one byte at a time.
+            let decoded = match cobs::decode_in_place_report(&mut self.buf) {
+                Ok(report) => decode_payload(&self.buf[..report.frame_size()]),
                 Err(_) => Err(FrameError::Cobs),
             };
             Some(match decoded {

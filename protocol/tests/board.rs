@@ -127,3 +127,34 @@ fn payload_errors_name_what_is_wrong() {
     assert_eq!(decode_payload(&p), Err(FrameError::Version(9)));
     assert_eq!(frame(1, 1).frequency_hz(0), Some(16.0 * 90e6 / 19.0));
 }
+
+/// The decoder's in-place COBS decoding judges every chunk, damaged or not, as the crate's
+/// streaming `cobs::decode_vec` followed by `decode_payload` does.
+#[test]
+fn chunks_decode_as_the_cobs_crates_streaming_decoder_says() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut frames = 0;
+    for trial in 0..20_000u32 {
+        let mut chunk = frame(trial, rng.random_range(0..40)).encode();
+        chunk.pop(); // the delimiter
+        match rng.random_range(0..4) {
+            0 => {}
+            1 => {
+                let i = rng.random_range(0..chunk.len());
+                chunk[i] = rng.random_range(1..=255);
+            }
+            2 => chunk.truncate(rng.random_range(1..=chunk.len())),
+            _ => chunk = (0..rng.random_range(1..300)).map(|_| rng.random_range(1..=255u8)).collect(),
+        }
+        let expected = match cobs::decode_vec(&chunk) {
+            Ok(payload) => decode_payload(&payload)
+                .map_or_else(|error| Decoded::Rejected { bytes: chunk.len() + 1, error }, Decoded::Frame),
+            Err(_) => Decoded::Rejected { bytes: chunk.len() + 1, error: FrameError::Cobs },
+        };
+        frames += usize::from(matches!(expected, Decoded::Frame(_)));
+        let mut wire = chunk.clone();
+        wire.push(0);
+        assert_eq!(BoardDecoder::new().push(&wire), vec![expected], "trial {trial}: chunk {chunk:?}");
+    }
+    assert!(frames > 5_000, "{frames} intact frames: the trials must include intact frames");
+}
