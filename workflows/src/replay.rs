@@ -101,13 +101,9 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
         .and_then(|v| v.split_once('.'))
         .and_then(|(a, b)| Some(NatNetVersion { major: a.parse().ok()?, minor: b.parse().ok()? }))
         .unwrap_or(NatNetVersion { major: 4, minor: 1 });
-    let (serial, datagrams) = read_raw(&args.session).context("reading the raw streams")?;
-    if serial.is_empty() {
-        bail!("{} has no raw_serial rows to replay", args.session.display());
-    }
     // A rig's further boards have layouts of their own that its manifest does not give
     // (`bench acquisition --rig large` writes such sessions); leaving them out would look
-    // like a replay of the whole take.
+    // like a replay of the whole take. Checked before the raw streams are read.
     let streams = stretchcap_sessions::stream_names(&args.session).context("listing the streams")?;
     let kind = stretchcap_schemas::streams::RawSerialChunk::STREAM;
     if let Some(more) = streams.iter().find(|n| stretchcap_schemas::board_of(n, kind).is_some_and(|b| b > 0)) {
@@ -115,6 +111,10 @@ pub fn replay(args: &ReplaySpec, observer: &dyn Observer) -> crate::Result<Repla
             "{} records more than one board ({more}); replay reads one board's layout and cannot replay a rig",
             args.session.display()
         );
+    }
+    let (serial, datagrams) = read_raw(&args.session).context("reading the raw streams")?;
+    if serial.is_empty() {
+        bail!("{} has no raw_serial rows to replay", args.session.display());
     }
     if args.view.is_some() && args.model.is_none() {
         bail!("--view shows the reconstruction: it needs --model");
